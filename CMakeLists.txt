@@ -1,0 +1,97 @@
+cmake_minimum_required(VERSION 3.18)
+project(trajaug VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TRAJAUG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TRAJAUG_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(TRAJAUG_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings as errors on our own code only; third-party headers come in as SYSTEM.
+set(TRAJAUG_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wno-unknown-pragmas)
+if(TRAJAUG_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Version string baked into the binary.
+configure_file(cli/version.h.in ${CMAKE_BINARY_DIR}/generated/cli/version.h @ONLY)
+
+# Skeleton profiles are embedded so the binary works from any directory.
+file(GLOB TRAJAUG_PROFILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/configs/profiles/*.yaml)
+set(TRAJAUG_PROFILE_CPP ${CMAKE_BINARY_DIR}/generated/motion/embedded_profiles.cpp)
+add_custom_command(
+  OUTPUT ${TRAJAUG_PROFILE_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${TRAJAUG_PROFILE_CPP} -DDIR=${CMAKE_SOURCE_DIR}/configs/profiles
+          -P ${CMAKE_SOURCE_DIR}/cmake/embed_profiles.cmake
+  DEPENDS ${TRAJAUG_PROFILES} ${CMAKE_SOURCE_DIR}/cmake/embed_profiles.cmake
+  COMMENT "Embedding skeleton profiles")
+
+function(trajaug_library name dir)
+  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${dir}/*.cpp)
+  add_library(${name} STATIC ${srcs} ${ARGN})
+  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+  target_compile_options(${name} PRIVATE ${TRAJAUG_WARNINGS})
+endfunction()
+
+trajaug_library(trajaug_motion motion ${TRAJAUG_PROFILE_CPP})
+target_link_libraries(trajaug_motion PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog Threads::Threads)
+
+add_executable(trajaug cli/main.cpp)
+file(GLOB TRAJAUG_CLI_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.cpp)
+list(REMOVE_ITEM TRAJAUG_CLI_SRCS ${CMAKE_SOURCE_DIR}/cli/main.cpp)
+add_library(trajaug_cli STATIC ${TRAJAUG_CLI_SRCS})
+target_link_libraries(trajaug_cli PUBLIC trajaug_motion CLI11::CLI11)
+target_compile_options(trajaug_cli PRIVATE ${TRAJAUG_WARNINGS})
+target_link_libraries(trajaug PRIVATE trajaug_cli)
+target_compile_options(trajaug PRIVATE ${TRAJAUG_WARNINGS})
+
+if(TRAJAUG_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  function(trajaug_test name dir)
+    file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/${dir}/*.cpp)
+    add_executable(${name} ${srcs})
+    target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+    target_compile_options(${name} PRIVATE ${TRAJAUG_WARNINGS})
+    target_compile_definitions(${name} PRIVATE
+      TRAJAUG_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+      TRAJAUG_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endfunction()
+  trajaug_test(test_motion motion trajaug_motion)
+  trajaug_test(test_cli cli trajaug_cli)
+  add_dependencies(test_cli trajaug)
+  target_compile_definitions(test_cli PRIVATE TRAJAUG_BINARY="$<TARGET_FILE:trajaug>")
+endif()
+
+if(TRAJAUG_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  file(GLOB TRAJAUG_BENCH_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
+  foreach(src ${TRAJAUG_BENCH_SRCS})
+    get_filename_component(bname ${src} NAME_WE)
+    add_executable(${bname} ${src})
+    target_link_libraries(${bname} PRIVATE trajaug_motion benchmark::benchmark)
+    target_compile_options(${bname} PRIVATE ${TRAJAUG_WARNINGS})
+  endforeach()
+endif()

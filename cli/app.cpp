@@ -1,0 +1,160 @@
+#include "cli/app.h"
+
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "cli/info.h"
+#include "cli/version.h"
+#include "motion/bvh.h"
+#include "motion/database_builder.h"
+#include "motion/error.h"
+#include "motion/holden_io.h"
+#include "motion/synth/synth_capture.h"
+#include "motion/tadb_io.h"
+#include "motion/yaml_config.h"
+
+namespace trajaug {
+
+namespace {
+
+struct Globals {
+  int threads = 0;
+  std::string log_level = "info";
+  std::string config;
+};
+
+// The top-level sections a config may hold; each stage validates its own.
+YamlMap load_config(const std::string& path) {
+  if (path.empty()) return YamlMap::load_string("{}", "(no config)");
+  YamlMap m = YamlMap::load_file(path);
+  m.expect_keys({"import", "synth"});
+  return m;
+}
+
+int resolve_threads(int requested) {
+  if (requested > 0) return requested;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw > 0 ? static_cast<int>(hw) : 1;
+}
+
+void ensure_parent_dir(const std::string& path) {
+  const auto parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty() && !std::filesystem::exists(parent)) {
+    fail("{}: the output directory '{}' does not exist", path, parent.string());
+  }
+}
+
+}  // namespace
+
+int run_cli(int argc, char** argv) {
+  CLI::App app{"trajaug: trajectory augmentation for neural locomotion controllers"};
+  app.set_version_flag("--version", std::string("trajaug ") + TRAJAUG_VERSION);
+  app.require_subcommand(1);
+  Globals g;
+  app.add_option("--threads", g.threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_option("--log-level", g.log_level, "trace, debug, info, warn, error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  app.add_option("--config", g.config, "YAML config (validated strictly)")->check(CLI::ExistingFile);
+
+  // synth-capture
+  auto* synth = app.add_subcommand("synth-capture", "write the embedded procedural capture as LaFAN1-style BVH takes");
+  std::string synth_out;
+  uint64_t synth_seed = 0;
+  double synth_minutes = 0.0;
+  synth->add_option("--out", synth_out, "output directory")->required();
+  synth->add_option("--seed", synth_seed, "random seed");
+  synth->add_option("--minutes", synth_minutes, "total duration in minutes")->check(CLI::Range(0.2, 600.0));
+
+  // import
+  auto* imp = app.add_subcommand("import", "build a motion database (.tadb) from BVH files or folders");
+  std::vector<std::string> imp_paths;
+  std::string imp_profile, imp_out, imp_labels;
+  bool imp_mirror = false;
+  float imp_fps = 0.0f;
+  imp->add_option("paths", imp_paths, "BVH files or directories of them")->required();
+  imp->add_option("--profile", imp_profile, "skeleton profile: lafan1, cmu, or a YAML file")->required();
+  imp->add_flag("--mirror", imp_mirror, "add a mirrored copy of every take");
+  imp->add_option("--fps", imp_fps, "database rate (default 60)")->check(CLI::Range(10.0, 1000.0));
+  imp->add_option("--labels", imp_labels, "gait label CSV (take,start_s,end_s,gait,direction)")->check(CLI::ExistingFile);
+  imp->add_option("--out", imp_out, "output .tadb")->required();
+
+  // info
+  auto* info = app.add_subcommand("info", "summarise a BVH file or a .tadb database");
+  std::string info_path;
+  info->add_option("file", info_path, "BVH or .tadb")->required()->check(CLI::ExistingFile);
+
+  // export
+  auto* exp = app.add_subcommand("export", "write a database as BVH takes or as Holden's database.bin");
+  std::string exp_db, exp_bvh, exp_holden;
+  exp->add_option("db", exp_db, ".tadb database")->required()->check(CLI::ExistingFile);
+  auto* o_bvh = exp->add_option("--bvh", exp_bvh, "output directory for one BVH per range");
+  auto* o_holden = exp->add_option("--holden", exp_holden, "output database.bin (Motion-Matching layout)");
+  o_bvh->excludes(o_holden);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+
+  spdlog::set_pattern("%^[%l]%$ %v");
+  spdlog::set_level(spdlog::level::from_str(g.log_level));
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    const YamlMap config = load_config(g.config);
+    const int threads = resolve_threads(g.threads);
+
+    if (*synth) {
+      SynthOptions opt = SynthOptions::from_yaml(config.map("synth"), SynthOptions{});
+      if (synth->count("--seed")) opt.seed = synth_seed;
+      if (synth->count("--minutes")) opt.minutes = synth_minutes;
+      opt.threads = threads;
+      spdlog::info("synth-capture: {:.1f} minutes, seed {}", opt.minutes, opt.seed);
+      const SynthCapture cap = generate_capture(opt);
+      write_capture(cap, synth_out);
+      for (const auto& take : cap.takes) {
+        spdlog::info("  {}/{}.bvh: {} frames at {:g} Hz", synth_out, take.clip.name, take.clip.num_frames, take.clip.fps);
+      }
+    } else if (*imp) {
+      ImportOptions opt = ImportOptions::from_yaml(config.map("import"), ImportOptions{});
+      if (imp->count("--mirror")) opt.mirror = true;
+      if (imp->count("--fps")) opt.fps = imp_fps;
+      if (imp->count("--labels")) opt.label_file = imp_labels;
+      opt.threads = threads;
+      ensure_parent_dir(imp_out);
+      const SkeletonProfile profile = SkeletonProfile::load(imp_profile);
+      const MotionDatabase db = import_bvh(imp_paths, profile, opt);
+      save_tadb(imp_out, db);
+      spdlog::info("import: wrote {} ({} frames, {} ranges)", imp_out, db.num_frames, db.ranges.size());
+    } else if (*info) {
+      std::cout << describe_file(info_path);
+    } else if (*exp) {
+      if (exp_bvh.empty() && exp_holden.empty()) fail("export: give --bvh DIR or --holden FILE");
+      const MotionDatabase db = load_tadb(exp_db);
+      if (!exp_holden.empty()) {
+        ensure_parent_dir(exp_holden);
+        save_holden_database(exp_holden, db);
+        spdlog::info("export: wrote {}", exp_holden);
+      } else {
+        const auto paths = export_database_bvh(db, exp_bvh);
+        spdlog::info("export: wrote {} BVH files to {}", paths.size(), exp_bvh);
+      }
+    }
+  } catch (const Error& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    spdlog::error("internal error: {}", e.what());
+    return 3;
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  spdlog::debug("done in {:.2f} s", secs);
+  return 0;
+}
+
+}  // namespace trajaug

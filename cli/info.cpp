@@ -1,0 +1,64 @@
+#include "cli/info.h"
+
+#include <array>
+
+#include <fmt/format.h>
+
+#include "motion/bvh.h"
+#include "motion/tadb_io.h"
+
+namespace trajaug {
+
+std::string describe_database(const MotionDatabase& db) {
+  std::string out;
+  auto line = [&out](const std::string& s) { out += s + "\n"; };
+  line(fmt::format("database: {} frames, {:.1f} s at {:g} Hz, {} bones, {} ranges, profile '{}'", db.num_frames,
+                   db.duration_s(), db.fps, db.num_bones, db.ranges.size(), db.profile));
+  int mirrored = 0;
+  for (const auto& r : db.ranges) mirrored += r.mirrored ? 1 : 0;
+  line(fmt::format("ranges: {} original, {} mirrored", db.ranges.size() - mirrored, mirrored));
+  std::array<int, kNumGaitSpeeds> speed{};
+  std::array<int, kNumGaitDirections> dir{};
+  int moving = 0;
+  for (int f = 0; f < db.num_frames; ++f) {
+    ++speed[static_cast<int>(db.gait_speed[f])];
+    if (db.gait_speed[f] != GaitSpeed::kIdle) {
+      ++dir[static_cast<int>(db.gait_direction[f])];
+      ++moving;
+    }
+  }
+  auto pct = [](int a, int b) { return b > 0 ? 100.0 * a / b : 0.0; };
+  auto bar = [](double p) { return std::string(static_cast<size_t>(p / 2.5 + 0.5), '#'); };
+  line("gait (by frames):");
+  for (int g = 0; g < kNumGaitSpeeds; ++g) {
+    const double p = pct(speed[g], db.num_frames);
+    line(fmt::format("  {:<9}{:>8} {:5.1f}% {}", gait_speed_name(static_cast<GaitSpeed>(g)), speed[g], p, bar(p)));
+  }
+  line("direction (by moving frames):");
+  for (int d = 0; d < kNumGaitDirections; ++d) {
+    const double p = pct(dir[d], moving);
+    line(fmt::format("  {:<9}{:>8} {:5.1f}% {}", gait_direction_name(static_cast<GaitDirection>(d)), dir[d], p, bar(p)));
+  }
+  for (int c = 0; c < db.num_contacts(); ++c) {
+    int on = 0;
+    for (int f = 0; f < db.num_frames; ++f) on += db.contact(f, c) ? 1 : 0;
+    line(fmt::format("contact {}: {:.1f}% of frames", db.skeleton.names[db.contact_bones[c]], pct(on, db.num_frames)));
+  }
+  return out;
+}
+
+std::string describe_bvh_file(const std::string& path) {
+  const BvhFile bvh = read_bvh(path);
+  int end_sites = 0;
+  for (const auto& j : bvh.joints) end_sites += j.has_end_site ? 1 : 0;
+  return fmt::format("bvh: {}\n{} frames, {:.2f} s at {:g} Hz, {} joints ({} end sites), {} channels\n", path,
+                     bvh.num_frames, bvh.num_frames * bvh.frame_time_s, 1.0 / bvh.frame_time_s, bvh.joints.size(),
+                     end_sites, bvh.num_channels);
+}
+
+std::string describe_file(const std::string& path) {
+  if (is_tadb_file(path)) return describe_database(load_tadb(path));
+  return describe_bvh_file(path);
+}
+
+}  // namespace trajaug

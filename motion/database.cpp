@@ -1,0 +1,116 @@
+#include "motion/database.h"
+
+#include <cmath>
+
+#include "motion/error.h"
+
+namespace trajaug {
+
+const char* gait_speed_name(GaitSpeed g) {
+  switch (g) {
+    case GaitSpeed::kIdle: return "idle";
+    case GaitSpeed::kWalk: return "walk";
+    case GaitSpeed::kRun: return "run";
+  }
+  return "?";
+}
+
+const char* gait_direction_name(GaitDirection d) {
+  switch (d) {
+    case GaitDirection::kForward: return "forward";
+    case GaitDirection::kSideways: return "sideways";
+    case GaitDirection::kBackward: return "backward";
+  }
+  return "?";
+}
+
+GaitSpeed parse_gait_speed(const std::string& s, const std::string& context) {
+  if (s == "idle") return GaitSpeed::kIdle;
+  if (s == "walk") return GaitSpeed::kWalk;
+  if (s == "run") return GaitSpeed::kRun;
+  fail("{}: gait '{}' is not idle, walk or run", context, s);
+}
+
+GaitDirection parse_gait_direction(const std::string& s, const std::string& context) {
+  if (s == "forward") return GaitDirection::kForward;
+  if (s == "sideways" || s == "strafe") return GaitDirection::kSideways;
+  if (s == "backward") return GaitDirection::kBackward;
+  fail("{}: direction '{}' is not forward, sideways or backward", context, s);
+}
+
+void MotionDatabase::validate() const {
+  skeleton.validate();
+  if (num_bones != skeleton.num_bones()) fail("database: {} bones but the skeleton has {}", num_bones, skeleton.num_bones());
+  if (!(fps > 0.0f) || !std::isfinite(fps)) fail("database: frame rate {} is not positive", fps);
+  const size_t n = static_cast<size_t>(num_frames) * num_bones;
+  if (bone_positions.size() != n || bone_rotations.size() != n || bone_velocities.size() != n ||
+      bone_angular_velocities.size() != n) {
+    fail("database: bone arrays do not hold {} frames x {} bones", num_frames, num_bones);
+  }
+  if (contacts.size() != static_cast<size_t>(num_frames) * contact_bones.size()) {
+    fail("database: contact array holds {} values, expected {}", contacts.size(), num_frames * contact_bones.size());
+  }
+  for (int b : contact_bones) {
+    if (b < 0 || b >= num_bones) fail("database: contact bone index {} out of range", b);
+  }
+  if (gait_speed.size() != static_cast<size_t>(num_frames) || gait_direction.size() != static_cast<size_t>(num_frames)) {
+    fail("database: gait labels do not cover the {} frames", num_frames);
+  }
+  for (int f = 0; f < num_frames; ++f) {
+    if (static_cast<int>(gait_speed[f]) >= kNumGaitSpeeds || static_cast<int>(gait_direction[f]) >= kNumGaitDirections) {
+      fail("database: frame {} has an unknown gait label", f);
+    }
+  }
+  for (size_t i = 0; i < contacts.size(); ++i) {
+    if (contacts[i] > 1) fail("database: contact value {} at index {} is not 0 or 1", contacts[i], i);
+  }
+  int expect = 0;
+  for (size_t r = 0; r < ranges.size(); ++r) {
+    if (ranges[r].start != expect || ranges[r].stop <= ranges[r].start) {
+      fail("database: range {} ('{}') is [{}, {}), expected to start at {} and be non-empty", r, ranges[r].source,
+           ranges[r].start, ranges[r].stop, expect);
+    }
+    expect = ranges[r].stop;
+  }
+  if (expect != num_frames) fail("database: ranges cover {} frames of {}", expect, num_frames);
+  for (size_t i = 0; i < n; ++i) {
+    const Quat& q = bone_rotations[i];
+    if (!bone_positions[i].allFinite() || !bone_velocities[i].allFinite() || !bone_angular_velocities[i].allFinite() ||
+        !q.coeffs().allFinite() || std::abs(q.norm() - 1.0f) > 1e-3f) {
+      fail("database: frame {} bone '{}' has a non-finite value or a non-unit rotation",
+           i / num_bones, skeleton.names[i % num_bones]);
+    }
+  }
+}
+
+void MotionDatabase::append(const MotionDatabase& o) {
+  if (num_frames == 0 && ranges.empty()) {
+    *this = o;
+    return;
+  }
+  if (o.num_bones != num_bones || o.fps != fps || o.skeleton.names != skeleton.names || o.contact_bones != contact_bones) {
+    fail("database append: '{}' has another skeleton, rate or contact set", o.ranges.empty() ? "" : o.ranges[0].source);
+  }
+  auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
+  cat(bone_positions, o.bone_positions);
+  cat(bone_rotations, o.bone_rotations);
+  cat(bone_velocities, o.bone_velocities);
+  cat(bone_angular_velocities, o.bone_angular_velocities);
+  cat(contacts, o.contacts);
+  cat(gait_speed, o.gait_speed);
+  cat(gait_direction, o.gait_direction);
+  for (ClipRange r : o.ranges) {
+    r.start += num_frames;
+    r.stop += num_frames;
+    ranges.push_back(r);
+  }
+  num_frames += o.num_frames;
+}
+
+void database_world(const MotionDatabase& db, int frame, Vec3* pos, Quat* rot, Vec3* vel, Vec3* angvel) {
+  const size_t i = db.index(frame, 0);
+  forward_kinematics_velocity(db.skeleton.parents, &db.bone_positions[i], &db.bone_rotations[i],
+                              &db.bone_velocities[i], &db.bone_angular_velocities[i], pos, rot, vel, angvel);
+}
+
+}  // namespace trajaug

@@ -1,0 +1,353 @@
+#include "motion/database_builder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+#include <thread>
+
+#include "motion/bvh.h"
+#include "motion/error.h"
+#include "motion/file_io.h"
+#include "motion/yaml_config.h"
+
+namespace trajaug {
+
+namespace {
+constexpr float kRadToDeg = 57.29577951308232f;
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::stringstream ss(line);
+  while (std::getline(ss, cell, ',')) {
+    const auto b = cell.find_first_not_of(" \t\r");
+    const auto e = cell.find_last_not_of(" \t\r");
+    out.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
+  }
+  return out;
+}
+
+double parse_seconds(const std::string& s, const std::string& where) {
+  size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(s, &used);
+  } catch (...) {
+    used = 0;
+  }
+  if (used != s.size() || s.empty() || !std::isfinite(v) || v < 0.0) fail("{}: expected seconds >= 0, found '{}'", where, s);
+  return v;
+}
+
+// Central differences with the reference's linear extrapolation at both ends.
+template <typename T>
+void extrapolate_ends(std::vector<T>& v, int start, int count, int stride, int b) {
+  auto at = [&](int f) -> T& { return v[static_cast<size_t>(start + f) * stride + b]; };
+  if (count >= 4) {
+    at(0) = at(1) - (at(3) - at(2));
+    at(count - 1) = at(count - 2) + (at(count - 2) - at(count - 3));
+  } else if (count >= 3) {
+    at(0) = at(1);
+    at(count - 1) = at(count - 2);
+  }
+}
+}  // namespace
+
+std::vector<GaitLabelSpan> read_label_file(const std::string& path) {
+  const std::string text = read_text_file(path, int64_t{1} << 28);
+  std::vector<GaitLabelSpan> out;
+  std::stringstream ss(text);
+  std::string line;
+  int lineno = 0;
+  while (std::getline(ss, line)) {
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
+    const auto cells = split_csv_line(line);
+    const std::string where = fmt::format("{}:{}", path, lineno);
+    if (out.empty() && !cells.empty() && cells[0] == "take") continue;  // header
+    if (cells.size() != 5) fail("{}: expected 5 columns (take,start_s,end_s,gait,direction), found {}", where, cells.size());
+    GaitLabelSpan s;
+    s.take = cells[0];
+    s.start_s = parse_seconds(cells[1], where);
+    s.end_s = parse_seconds(cells[2], where);
+    if (s.end_s <= s.start_s) fail("{}: end_s {} must be after start_s {}", where, s.end_s, s.start_s);
+    if (cells[3] != "-") {
+      s.has_speed = true;
+      s.speed = parse_gait_speed(cells[3], where);
+    }
+    if (cells[4] != "-") {
+      s.has_direction = true;
+      s.direction = parse_gait_direction(cells[4], where);
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+ImportOptions ImportOptions::from_yaml(const YamlMap& m, ImportOptions d) {
+  m.expect_keys({"fps", "resample", "mirror", "label_file"});
+  d.fps = static_cast<float>(m.number("fps", d.fps, 10.0, 1000.0));
+  const std::string method = m.string("resample", d.resample == ResampleMethod::kCubic ? "cubic" : "linear");
+  if (method == "cubic") {
+    d.resample = ResampleMethod::kCubic;
+  } else if (method == "linear") {
+    d.resample = ResampleMethod::kLinear;
+  } else {
+    fail("{}: expected cubic or linear, found '{}'", m.where("resample"), method);
+  }
+  d.mirror = m.boolean("mirror", d.mirror);
+  d.label_file = m.string("label_file", d.label_file);
+  return d;
+}
+
+void infer_gait(float speed_mps, float angle_deg, const GaitThresholds& t, GaitSpeed* speed, GaitDirection* direction) {
+  if (speed_mps < t.idle_below_mps) {
+    *speed = GaitSpeed::kIdle;
+    *direction = GaitDirection::kForward;
+    return;
+  }
+  *speed = speed_mps > t.run_above_mps ? GaitSpeed::kRun : GaitSpeed::kWalk;
+  const float a = std::abs(angle_deg);
+  *direction = a <= t.forward_within_deg ? GaitDirection::kForward
+               : a >= t.backward_beyond_deg ? GaitDirection::kBackward
+                                            : GaitDirection::kSideways;
+}
+
+std::vector<uint8_t> detect_contacts(const std::vector<float>& speeds, float threshold_mps, int w) {
+  const int n = static_cast<int>(speeds.size());
+  std::vector<int> raw(n);
+  for (int i = 0; i < n; ++i) raw[i] = speeds[i] < threshold_mps ? 1 : 0;
+  std::vector<uint8_t> out(n);
+  const int lo = -(w / 2), hi = w - w / 2 - 1, need = (w + 1) / 2;
+  for (int i = 0; i < n; ++i) {
+    int votes = 0;
+    for (int k = lo; k <= hi; ++k) votes += raw[std::clamp(i + k, 0, n - 1)];
+    out[i] = votes >= need ? 1 : 0;
+  }
+  return out;
+}
+
+MotionDatabase build_clip_database(const Skeleton& skel, const SkeletonProfile& profile, const Clip& source_clip,
+                                   const ImportOptions& options, const std::vector<GaitLabelSpan>& labels) {
+  const Clip clip = resample_clip(source_clip, options.fps, profile.time_scale, options.resample);
+  const int n = clip.num_frames;
+  if (n < 8) fail("clip '{}': only {} frames at {} Hz; at least 8 are needed", clip.name, n, options.fps);
+  const int nb_src = clip.num_bones, nb = nb_src + 1;
+  const float dt = 1.0f / options.fps;
+
+  std::vector<Vec3> wp;
+  std::vector<Quat> wr;
+  clip_world(skel, clip, wp, wr);
+
+  // Simulation bone (DESIGN.md "Root bone"): ground projection of root_position,
+  // smoothed; facing = the projected forward axis of root_direction, smoothed.
+  std::vector<Vec3> sim_pos(n), sim_dir(n);
+  for (int f = 0; f < n; ++f) {
+    const Vec3 p = wp[static_cast<size_t>(f) * nb_src + skel.roles.root_position];
+    sim_pos[f] = Vec3(p.x(), 0.0f, p.z());
+    Vec3 d = wr[static_cast<size_t>(f) * nb_src + skel.roles.root_direction] * skel.roles.root_direction_axis;
+    d.y() = 0.0f;
+    if (d.norm() < 1e-4f) d = f > 0 ? sim_dir[f - 1] : Vec3::UnitZ();  // axis pointing straight up: keep the last
+    sim_dir[f] = d.normalized();
+  }
+  savgol_smooth(sim_pos.data()->data(), n, 3, 3, odd_window(profile.root_position_smoothing_s, options.fps), 3);
+  savgol_smooth(sim_dir.data()->data(), n, 3, 3, odd_window(profile.root_direction_smoothing_s, options.fps), 3);
+  std::vector<Quat> sim_rot(n);
+  for (int f = 0; f < n; ++f) {
+    sim_pos[f].y() = 0.0f;
+    Vec3 d = sim_dir[f];
+    d.y() = 0.0f;
+    if (d.norm() < 1e-6f) d = Vec3::UnitZ();
+    sim_rot[f] = quat_yaw(yaw_of(d.normalized()));
+  }
+
+  MotionDatabase db;
+  db.profile = profile.name;
+  db.fps = options.fps;
+  db.num_frames = n;
+  db.num_bones = nb;
+  db.skeleton.names.push_back("Simulation");
+  db.skeleton.parents.push_back(-1);
+  db.skeleton.offsets.push_back(Vec3::Zero());
+  for (int j = 0; j < nb_src; ++j) {
+    db.skeleton.names.push_back(skel.names[j]);
+    db.skeleton.parents.push_back(skel.parents[j] < 0 ? 0 : skel.parents[j] + 1);
+    db.skeleton.offsets.push_back(skel.offsets[j]);
+  }
+  auto shift = [](int j) { return j < 0 ? -1 : j + 1; };
+  db.skeleton.roles = skel.roles;
+  db.skeleton.roles.hips = shift(skel.roles.hips);
+  db.skeleton.roles.root_position = shift(skel.roles.root_position);
+  db.skeleton.roles.root_direction = shift(skel.roles.root_direction);
+  db.skeleton.roles.left_foot = shift(skel.roles.left_foot);
+  db.skeleton.roles.right_foot = shift(skel.roles.right_foot);
+  db.skeleton.roles.left_toe = shift(skel.roles.left_toe);
+  db.skeleton.roles.right_toe = shift(skel.roles.right_toe);
+  for (auto& c : db.skeleton.roles.contacts) c.joint = shift(c.joint);
+  db.skeleton.mirror.assign(nb, 0);
+  for (int j = 0; j < nb_src; ++j) db.skeleton.mirror[j + 1] = skel.mirror.empty() ? j + 1 : skel.mirror[j] + 1;
+  db.skeleton.mirror_local_flip = skel.mirror_local_flip;
+
+  db.bone_positions.resize(static_cast<size_t>(n) * nb);
+  db.bone_rotations.resize(static_cast<size_t>(n) * nb);
+  for (int f = 0; f < n; ++f) {
+    const size_t o = static_cast<size_t>(f) * nb;
+    db.bone_positions[o] = sim_pos[f];
+    db.bone_rotations[o] = sim_rot[f];
+    const Quat inv = sim_rot[f].conjugate();
+    for (int j = 0; j < nb_src; ++j) {
+      Vec3 p = clip.pos(f, j);
+      Quat q = clip.rot(f, j);
+      if (skel.parents[j] < 0) {  // the capture's root becomes relative to the simulation bone
+        p = inv * (p - sim_pos[f]);
+        q = (inv * q).normalized();
+      }
+      db.bone_positions[o + j + 1] = p;
+      db.bone_rotations[o + j + 1] = q;
+    }
+  }
+
+  // Velocities and angular velocities by central differences (parent frame).
+  db.bone_velocities.assign(static_cast<size_t>(n) * nb, Vec3::Zero());
+  db.bone_angular_velocities.assign(static_cast<size_t>(n) * nb, Vec3::Zero());
+  for (int f = 1; f + 1 < n; ++f) {
+    for (int b = 0; b < nb; ++b) {
+      const size_t i = db.index(f, b), ip = db.index(f - 1, b), in = db.index(f + 1, b);
+      db.bone_velocities[i] = (db.bone_positions[in] - db.bone_positions[ip]) * (0.5f / dt);
+      const Vec3 w1 = quat_to_scaled_angle_axis(db.bone_rotations[in] * db.bone_rotations[i].conjugate());
+      const Vec3 w0 = quat_to_scaled_angle_axis(db.bone_rotations[i] * db.bone_rotations[ip].conjugate());
+      db.bone_angular_velocities[i] = (w0 + w1) * (0.5f / dt);
+    }
+  }
+  for (int b = 0; b < nb; ++b) {
+    extrapolate_ends(db.bone_velocities, 0, n, nb, b);
+    extrapolate_ends(db.bone_angular_velocities, 0, n, nb, b);
+  }
+
+  // Contacts: speed of each detect joint in world space.
+  db.contact_bones = db.skeleton.detect_contact_joints();
+  const int nc = db.num_contacts();
+  db.contacts.assign(static_cast<size_t>(n) * nc, 0);
+  {
+    std::vector<Vec3> p(nb), v(nb), av(nb);
+    std::vector<Quat> r(nb);
+    std::vector<std::vector<float>> speeds(nc, std::vector<float>(n));
+    for (int f = 0; f < n; ++f) {
+      database_world(db, f, p.data(), r.data(), v.data(), av.data());
+      for (int c = 0; c < nc; ++c) speeds[c][f] = v[db.contact_bones[c]].norm();
+    }
+    for (int c = 0; c < nc; ++c) {
+      const auto states = detect_contacts(speeds[c], profile.contact_speed_mps, profile.contact_filter_frames);
+      for (int f = 0; f < n; ++f) db.contacts[static_cast<size_t>(f) * nc + c] = states[f];
+    }
+  }
+
+  // Gait labels from the root's speed and its velocity-vs-facing angle.
+  db.gait_speed.resize(n);
+  db.gait_direction.resize(n);
+  for (int f = 0; f < n; ++f) {
+    const Vec3 v = db.bone_velocities[db.index(f, 0)];
+    const Vec3 facing = sim_rot[f] * Vec3::UnitZ();
+    const float speed = Vec3(v.x(), 0.0f, v.z()).norm();
+    float angle = 0.0f;
+    if (speed > 1e-6f) angle = std::atan2(facing.cross(v).y(), facing.dot(v)) * kRadToDeg;
+    infer_gait(speed, angle, profile.gait, &db.gait_speed[f], &db.gait_direction[f]);
+  }
+  // Overrides: spans are in seconds of the source take.
+  for (const GaitLabelSpan& s : labels) {
+    if (s.take != clip.name) continue;
+    const double frames_per_source_s = options.fps / static_cast<double>(profile.time_scale);
+    const int a = std::clamp(static_cast<int>(std::ceil(s.start_s * frames_per_source_s)), 0, n);
+    const int b = std::clamp(static_cast<int>(std::ceil(s.end_s * frames_per_source_s)), 0, n);
+    for (int f = a; f < b; ++f) {
+      if (s.has_speed) db.gait_speed[f] = s.speed;
+      if (s.has_direction) db.gait_direction[f] = s.direction;
+    }
+  }
+  db.ranges.push_back({0, n, clip.name, clip.mirrored});
+  return db;
+}
+
+MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& profile, const std::vector<Clip>& clips,
+                              const ImportOptions& options) {
+  const std::vector<GaitLabelSpan> labels =
+      options.label_file.empty() ? std::vector<GaitLabelSpan>{} : read_label_file(options.label_file);
+  for (const auto& s : labels) {
+    bool found = false;
+    for (const Clip& c : clips) found = found || c.name == s.take;
+    if (!found) fail("{}: label span names take '{}', which is not among the imported clips", options.label_file, s.take);
+  }
+  const int variants = options.mirror ? 2 : 1;
+  const int jobs = static_cast<int>(clips.size()) * variants;
+  std::vector<MotionDatabase> parts(jobs);
+  std::vector<std::string> errors(jobs);
+  auto work = [&](int i) {
+    try {
+      const Clip& c = clips[i / variants];
+      if (i % variants == 0) {
+        parts[i] = build_clip_database(skeleton, profile, c, options, labels);
+      } else {
+        parts[i] = build_clip_database(skeleton, profile, mirror_clip(skeleton, c), options, labels);
+      }
+    } catch (const Error& e) {
+      errors[i] = e.what();
+    }
+  };
+  const int threads = std::clamp(options.threads, 1, std::max(1, jobs));
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&, t] {
+      for (int i = t; i < jobs; i += threads) work(i);
+    });
+  }
+  for (auto& th : pool) th.join();
+  for (const auto& e : errors) {
+    if (!e.empty()) throw Error(e);
+  }
+  MotionDatabase db;
+  for (const auto& p : parts) db.append(p);
+  db.validate();
+  return db;
+}
+
+MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonProfile& profile,
+                          const ImportOptions& options) {
+  std::vector<std::string> files;
+  for (const std::string& p : paths) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(p, ec)) {
+      std::vector<std::string> in_dir;
+      for (const auto& e : std::filesystem::directory_iterator(p)) {
+        std::string ext = e.path().extension().string();
+        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+        if (e.is_regular_file() && ext == ".bvh") in_dir.push_back(e.path().string());
+      }
+      std::sort(in_dir.begin(), in_dir.end());
+      if (in_dir.empty()) fail("{}: directory holds no .bvh files", p);
+      files.insert(files.end(), in_dir.begin(), in_dir.end());
+    } else if (std::filesystem::exists(p, ec)) {
+      files.push_back(p);
+    } else {
+      fail("{}: no such file or directory", p);
+    }
+  }
+  if (files.empty()) fail("import: no input files");
+  Skeleton skeleton;
+  std::vector<Clip> clips;
+  for (const std::string& f : files) {
+    const BvhFile bvh = read_bvh(f);
+    Skeleton s = bvh_skeleton(bvh, profile.units_to_m);
+    if (clips.empty()) {
+      skeleton = s;
+      profile.apply(skeleton);
+    } else if (s.names != skeleton.names || s.parents != skeleton.parents) {
+      fail("{}: its hierarchy differs from '{}'; all files of one import must share a skeleton", f, files[0]);
+    }
+    clips.push_back(bvh_to_clip(bvh, profile.units_to_m, std::filesystem::path(f).stem().string()));
+  }
+  return build_database(skeleton, profile, clips, options);
+}
+
+}  // namespace trajaug

@@ -1,0 +1,76 @@
+#include "motion/file_io.h"
+
+#include <array>
+#include <cerrno>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <unistd.h>
+
+namespace trajaug {
+
+namespace {
+template <typename Buffer>
+Buffer read_whole(const std::string& path, int64_t max_bytes) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) fail("{}: is a directory, expected a file", path);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail("{}: cannot open for reading: {}", path, std::strerror(errno));
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size < 0) fail("{}: cannot determine the file size", path);
+  if (size > max_bytes) fail("{}: file is {} bytes, larger than the cap of {}", path, size, max_bytes);
+  in.seekg(0, std::ios::beg);
+  Buffer buf(static_cast<size_t>(size), 0);
+  if (size > 0 && !in.read(reinterpret_cast<char*>(buf.data()), size)) fail("{}: read error", path);
+  return buf;
+}
+}  // namespace
+
+std::string read_text_file(const std::string& path, int64_t max_bytes) {
+  return read_whole<std::string>(path, max_bytes);
+}
+
+std::vector<uint8_t> read_binary_file(const std::string& path, int64_t max_bytes) {
+  return read_whole<std::vector<uint8_t>>(path, max_bytes);
+}
+
+void write_file_atomic(const std::string& path, const void* data, size_t size) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (!f) fail("{}: cannot open for writing: {}", tmp, std::strerror(errno));
+    const bool ok = (size == 0 || std::fwrite(data, 1, size, f) == size) && std::fflush(f) == 0 &&
+                    ::fsync(::fileno(f)) == 0;
+    const int err = errno;
+    std::fclose(f);
+    if (!ok) {
+      std::remove(tmp.c_str());
+      fail("{}: write failed: {}", tmp, std::strerror(err));
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    fail("{}: cannot rename the temporary file into place: {}", path, std::strerror(err));
+  }
+}
+
+uint32_t crc32(const void* data, size_t size, uint32_t crc) {
+  static const std::array<uint32_t, 256> kTable = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  const auto* p = static_cast<const uint8_t*>(data);
+  crc = ~crc;
+  for (size_t i = 0; i < size; ++i) crc = kTable[(crc ^ p[i]) & 0xFFu] ^ (crc >> 8);
+  return ~crc;
+}
+
+}  // namespace trajaug

@@ -1,0 +1,96 @@
+#pragma once
+// File plumbing shared by every format: bounded whole-file reads, atomic writes
+// (PATH.tmp.PID then rename, so a crash never leaves a half-written file under
+// the real name), CRC-32, and little-endian binary writer/reader whose reader
+// checks every size against what is left and names the file and the fault.
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "motion/error.h"
+
+namespace trajaug {
+
+std::string read_text_file(const std::string& path, int64_t max_bytes);
+std::vector<uint8_t> read_binary_file(const std::string& path, int64_t max_bytes);
+void write_file_atomic(const std::string& path, const void* data, size_t size);
+
+uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
+
+class BinaryWriter {
+ public:
+  template <typename T>
+  void put(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    const auto* p = reinterpret_cast<const uint8_t*>(&v);
+    bytes_.insert(bytes_.end(), p, p + sizeof(T));
+  }
+  void put_bytes(const void* data, size_t size) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    bytes_.insert(bytes_.end(), p, p + size);
+  }
+  template <typename T>
+  void put_array(const std::vector<T>& v) {
+    put_bytes(v.data(), v.size() * sizeof(T));
+  }
+  void put_string(const std::string& s) {
+    put<uint32_t>(static_cast<uint32_t>(s.size()));
+    put_bytes(s.data(), s.size());
+  }
+  std::vector<uint8_t>& bytes() { return bytes_; }
+
+ private:
+  std::vector<uint8_t> bytes_;
+};
+
+class BinaryReader {
+ public:
+  BinaryReader(const uint8_t* data, size_t size, std::string source)
+      : data_(data), size_(size), source_(std::move(source)) {}
+
+  template <typename T>
+  T get(const char* what) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    need(sizeof(T), what);
+    T v;
+    std::memcpy(&v, data_ + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return v;
+  }
+  template <typename T>
+  void get_array(std::vector<T>& out, size_t count, const char* what) {
+    if (count > (size_ - pos_) / sizeof(T)) {
+      fail("{}: truncated or corrupt: {} needs {} bytes at offset {}, only {} remain", source_, what,
+           count * sizeof(T), pos_, size_ - pos_);
+    }
+    out.resize(count);
+    std::memcpy(out.data(), data_ + pos_, count * sizeof(T));
+    pos_ += count * sizeof(T);
+  }
+  std::string get_string(const char* what, uint32_t max_len = 1 << 20) {
+    const uint32_t n = get<uint32_t>(what);
+    if (n > max_len) fail("{}: corrupt: {} has length {} (cap {})", source_, what, n, max_len);
+    need(n, what);
+    std::string s(reinterpret_cast<const char*>(data_ + pos_), n);
+    pos_ += n;
+    return s;
+  }
+  size_t pos() const { return pos_; }
+  size_t remaining() const { return size_ - pos_; }
+  const std::string& source() const { return source_; }
+
+ private:
+  void need(size_t n, const char* what) const {
+    if (n > size_ - pos_) {
+      fail("{}: truncated: {} needs {} bytes at offset {}, only {} remain", source_, what, n, pos_, size_ - pos_);
+    }
+  }
+  const uint8_t* data_;
+  size_t size_;
+  size_t pos_ = 0;
+  std::string source_;
+};
+
+}  // namespace trajaug
