@@ -44,6 +44,7 @@ struct SynthTake {
   std::vector<uint8_t> toe_contact;
   std::vector<GaitSpeed> gait_speed;          // the generator's intent per frame
   std::vector<GaitDirection> gait_direction;
+  std::vector<float> step_hz;                 // steps per second, 0 while standing
 };
 
 struct SynthCapture {

@@ -1,0 +1,32 @@
+#pragma once
+// A portable random source for the generator: std::mt19937_64 is specified
+// bit-for-bit by the standard, the std:: distributions are not, so the uniform
+// draws are made here and the same seed gives the same bytes on any library.
+
+#include <cstdint>
+#include <random>
+
+namespace trajaug::synth {
+
+class Random {
+ public:
+  explicit Random(uint64_t seed) : engine_(seed) {}
+  // Uniform in [0, 1).
+  double uniform() { return static_cast<double>(engine_() >> 11) * (1.0 / 9007199254740992.0); }
+  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+  int index(int n) { return static_cast<int>(uniform() * n) % n; }
+  bool chance(double p) { return uniform() < p; }
+
+ private:
+  std::mt19937_64 engine_;
+};
+
+// Mixes a seed with a stream number (splitmix64), for independent per-take streams.
+inline uint64_t mix_seed(uint64_t seed, uint64_t stream) {
+  uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+}  // namespace trajaug::synth
