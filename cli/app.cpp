@@ -12,6 +12,7 @@
 #include "cli/version.h"
 #include "motion/bvh.h"
 #include "motion/database_builder.h"
+#include "motion/database_export.h"
 #include "motion/error.h"
 #include "motion/holden_io.h"
 #include "motion/synth/synth_capture.h"
@@ -85,8 +86,9 @@ int run_cli(int argc, char** argv) {
 
   // info
   auto* info = app.add_subcommand("info", "summarise a BVH file or a .tadb database");
-  std::string info_path;
+  std::string info_path, info_profile;
   info->add_option("file", info_path, "BVH or .tadb")->required()->check(CLI::ExistingFile);
+  info->add_option("--profile", info_profile, "skeleton profile for a BVH's gait labels (default: the first that fits)");
 
   // export
   auto* exp = app.add_subcommand("export", "write a database as BVH takes or as Holden's database.bin");
@@ -132,7 +134,7 @@ int run_cli(int argc, char** argv) {
       save_tadb(imp_out, db);
       spdlog::info("import: wrote {} ({} frames, {} ranges)", imp_out, db.num_frames, db.ranges.size());
     } else if (*info) {
-      std::cout << describe_file(info_path);
+      std::cout << describe_file(info_path, info_profile);
     } else if (*exp) {
       if (exp_bvh.empty() && exp_holden.empty()) fail("export: give --bvh DIR or --holden FILE");
       const MotionDatabase db = load_tadb(exp_db);
@@ -141,7 +143,14 @@ int run_cli(int argc, char** argv) {
         save_holden_database(exp_holden, db);
         spdlog::info("export: wrote {}", exp_holden);
       } else {
-        const auto paths = export_database_bvh(db, exp_bvh);
+        // Lengths go out in the unit of the profile the database was imported with.
+        float units_to_m = 0.01f;
+        try {
+          units_to_m = SkeletonProfile::load(db.profile).units_to_m;
+        } catch (const Error&) {
+          spdlog::warn("export: profile '{}' is not available; writing centimetres", db.profile);
+        }
+        const auto paths = export_database_bvh(db, exp_bvh, units_to_m);
         spdlog::info("export: wrote {} BVH files to {}", paths.size(), exp_bvh);
       }
     }

@@ -5,6 +5,8 @@
 #include <fmt/format.h>
 
 #include "motion/bvh.h"
+#include "motion/database_builder.h"
+#include "motion/error.h"
 #include "motion/tadb_io.h"
 
 namespace trajaug {
@@ -47,18 +49,38 @@ std::string describe_database(const MotionDatabase& db) {
   return out;
 }
 
-std::string describe_bvh_file(const std::string& path) {
+std::string describe_bvh_file(const std::string& path, const std::string& profile_name) {
   const BvhFile bvh = read_bvh(path);
   int end_sites = 0;
   for (const auto& j : bvh.joints) end_sites += j.has_end_site ? 1 : 0;
-  return fmt::format("bvh: {}\n{} frames, {:.2f} s at {:g} Hz, {} joints ({} end sites), {} channels\n", path,
-                     bvh.num_frames, bvh.num_frames * bvh.frame_time_s, 1.0 / bvh.frame_time_s, bvh.joints.size(),
-                     end_sites, bvh.num_channels);
+  std::string out = fmt::format("bvh: {}\n{} frames, {:.2f} s at {:g} Hz, {} joints ({} end sites), {} channels\n",
+                                path, bvh.num_frames, bvh.num_frames * bvh.frame_time_s, 1.0 / bvh.frame_time_s,
+                                bvh.joints.size(), end_sites, bvh.num_channels);
+  // Labels need a profile: the one asked for, else the first embedded one that fits.
+  std::vector<std::string> candidates = profile_name.empty() ? SkeletonProfile::embedded_names()
+                                                             : std::vector<std::string>{profile_name};
+  for (const std::string& name : candidates) {
+    const SkeletonProfile profile = SkeletonProfile::load(name);
+    Skeleton skeleton = bvh_skeleton(bvh, profile.units_to_m);
+    try {
+      profile.apply(skeleton);
+    } catch (const Error&) {
+      if (!profile_name.empty()) throw;
+      continue;
+    }
+    const Clip clip = bvh_to_clip(bvh, profile.units_to_m, path);
+    const MotionDatabase db = build_clip_database(skeleton, profile, clip, ImportOptions{}, {});
+    out += fmt::format("labels with profile '{}' at {:g} Hz:\n", profile.name, db.fps);
+    out += describe_database(db);
+    return out;
+  }
+  out += "(no embedded profile fits this skeleton; pass --profile for gait histograms)\n";
+  return out;
 }
 
-std::string describe_file(const std::string& path) {
+std::string describe_file(const std::string& path, const std::string& profile) {
   if (is_tadb_file(path)) return describe_database(load_tadb(path));
-  return describe_bvh_file(path);
+  return describe_bvh_file(path, profile);
 }
 
 }  // namespace trajaug

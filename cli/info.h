@@ -10,7 +10,9 @@ namespace trajaug {
 // Frames, duration, bones, fps, ranges, contact rate, and the gait and direction
 // histograms (by frames; direction over moving frames only).
 std::string describe_database(const MotionDatabase& db);
-std::string describe_bvh_file(const std::string& path);
-std::string describe_file(const std::string& path);
+// For a BVH, `profile` (or, when empty, the first embedded profile whose joints
+// the file has) gives the labels for the gait and direction histograms.
+std::string describe_bvh_file(const std::string& path, const std::string& profile);
+std::string describe_file(const std::string& path, const std::string& profile);
 
 }  // namespace trajaug

@@ -66,6 +66,7 @@ class BinaryReader {
            count * sizeof(T), pos_, size_ - pos_);
     }
     out.resize(count);
+    if (count == 0) return;  // memcpy to an empty vector's null data() is UB
     std::memcpy(out.data(), data_ + pos_, count * sizeof(T));
     pos_ += count * sizeof(T);
   }

@@ -1,0 +1,254 @@
+#include "motion/holden_io.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include "motion/database_builder.h"
+#include "motion/error.h"
+#include "motion/file_io.h"
+
+namespace trajaug {
+
+namespace {
+constexpr int64_t kMaxFile = int64_t{16} << 30;
+// The same joint cap as .tadb: it also keeps F * B * 4 far from size_t overflow.
+constexpr uint32_t kMaxBones = 4096;
+constexpr float kRadToDeg = 57.29577951308232f;
+
+void put_vec3s(BinaryWriter& w, const std::vector<Vec3>& v) {
+  for (const Vec3& x : v) {
+    w.put(x.x());
+    w.put(x.y());
+    w.put(x.z());
+  }
+}
+
+// The reference's quat struct is laid out w, x, y, z (Eigen's coeffs() is x, y, z, w).
+void put_quats(BinaryWriter& w, const std::vector<Quat>& v) {
+  for (const Quat& q : v) {
+    w.put(q.w());
+    w.put(q.x());
+    w.put(q.y());
+    w.put(q.z());
+  }
+}
+
+// Reads one `uint32 F, uint32 B, float32[F*B*dims]` block; the first block fixes
+// F and B (passed as 0) and every later one must repeat them.
+std::vector<float> get_block(BinaryReader& r, uint32_t& frames, uint32_t& bones, int dims, const char* what) {
+  const std::string count_what = std::string(what) + " counts";
+  const uint32_t f = r.get<uint32_t>(count_what.c_str());
+  const uint32_t b = r.get<uint32_t>(count_what.c_str());
+  if (frames == 0 && bones == 0) {
+    if (f == 0) fail("{}: corrupt: {} block declares 0 frames; expected at least 1", r.source(), what);
+    if (b == 0 || b > kMaxBones) fail("{}: corrupt: {} block declares {} bones; expected 1 to {}", r.source(), what, b, kMaxBones);
+    frames = f;
+    bones = b;
+  } else if (f != frames || b != bones) {
+    fail("{}: inconsistent counts: {} block is {} frames x {} bones, expected {} x {} (as the positions)", r.source(), what,
+         f, b, frames, bones);
+  }
+  std::vector<float> raw;
+  r.get_array(raw, static_cast<size_t>(f) * b * dims, what);
+  for (size_t i = 0; i < raw.size(); ++i) {
+    if (!std::isfinite(raw[i])) {
+      fail("{}: {} of frame {} bone {} is not finite ({})", r.source(), what, i / dims / b, i / dims % b, raw[i]);
+    }
+  }
+  return raw;
+}
+
+std::vector<Vec3> to_vec3s(const std::vector<float>& raw) {
+  std::vector<Vec3> out(raw.size() / 3);
+  for (size_t i = 0; i < out.size(); ++i) out[i] = Vec3(raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]);
+  return out;
+}
+
+std::vector<Quat> to_quats(const std::vector<float>& raw) {
+  std::vector<Quat> out(raw.size() / 4);
+  for (size_t i = 0; i < out.size(); ++i) out[i] = Quat(raw[4 * i], raw[4 * i + 1], raw[4 * i + 2], raw[4 * i + 3]);
+  return out;
+}
+
+std::vector<int32_t> get_int_array(BinaryReader& r, uint32_t max_count, const char* what) {
+  const std::string count_what = std::string(what) + " count";
+  const uint32_t n = r.get<uint32_t>(count_what.c_str());
+  if (n > max_count) fail("{}: corrupt: {} count {} exceeds {}", r.source(), what, n, max_count);
+  std::vector<int32_t> out;
+  r.get_array(out, n, what);
+  return out;
+}
+}  // namespace
+
+void save_holden_database(const std::string& path, const MotionDatabase& db) {
+  try {
+    db.validate();
+  } catch (const Error& e) {
+    fail("{}: refusing to write an invalid database: {}", path, e.what());
+  }
+  const uint32_t nf = static_cast<uint32_t>(db.num_frames);
+  const uint32_t nb = static_cast<uint32_t>(db.num_bones);
+  BinaryWriter w;
+  w.bytes().reserve(static_cast<size_t>(nf) * nb * 13 * sizeof(float) + 1024);
+  w.put(nf);
+  w.put(nb);
+  put_vec3s(w, db.bone_positions);
+  w.put(nf);
+  w.put(nb);
+  put_vec3s(w, db.bone_velocities);
+  w.put(nf);
+  w.put(nb);
+  put_quats(w, db.bone_rotations);
+  w.put(nf);
+  w.put(nb);
+  put_vec3s(w, db.bone_angular_velocities);
+  w.put(nb);
+  for (int p : db.skeleton.parents) w.put<int32_t>(p);
+  const uint32_t nr = static_cast<uint32_t>(db.ranges.size());
+  w.put(nr);
+  for (const ClipRange& r : db.ranges) w.put<int32_t>(r.start);
+  w.put(nr);
+  for (const ClipRange& r : db.ranges) w.put<int32_t>(r.stop);
+  w.put(nf);
+  w.put(static_cast<uint32_t>(db.contact_bones.size()));
+  w.put_array(db.contacts);
+  write_file_atomic(path, w.bytes().data(), w.bytes().size());
+}
+
+MotionDatabase load_holden_database(const std::string& path, const std::vector<std::string>& names,
+                                    const SkeletonProfile* profile, float fps) {
+  if (!(fps > 0.0f) || !std::isfinite(fps)) fail("{}: frame rate {} must be positive", path, fps);
+  const std::vector<uint8_t> bytes = read_binary_file(path, kMaxFile);
+  BinaryReader r(bytes.data(), bytes.size(), path);
+
+  uint32_t nf = 0, nb = 0;
+  const std::vector<float> pos = get_block(r, nf, nb, 3, "bone positions");
+  const std::vector<float> vel = get_block(r, nf, nb, 3, "bone velocities");
+  const std::vector<float> rot = get_block(r, nf, nb, 4, "bone rotations");
+  const std::vector<float> angvel = get_block(r, nf, nb, 3, "bone angular velocities");
+  const std::vector<int32_t> parents = get_int_array(r, kMaxBones, "bone parents");
+  if (parents.size() != nb) fail("{}: inconsistent counts: {} bone parents for {} bones", path, parents.size(), nb);
+  const std::vector<int32_t> starts = get_int_array(r, nf, "range starts");
+  const std::vector<int32_t> stops = get_int_array(r, nf, "range stops");
+  if (starts.size() != stops.size()) {
+    fail("{}: inconsistent counts: {} range starts but {} range stops", path, starts.size(), stops.size());
+  }
+  const uint32_t cf = r.get<uint32_t>("contact counts");
+  const uint32_t nc = r.get<uint32_t>("contact counts");
+  if (cf != nf) fail("{}: inconsistent counts: contact block has {} frames, expected {}", path, cf, nf);
+  if (nc > nb) fail("{}: corrupt: {} contact joints for {} bones", path, nc, nb);
+  std::vector<uint8_t> contacts;
+  r.get_array(contacts, static_cast<size_t>(nf) * nc, "contact states");
+  if (r.remaining() != 0) fail("{}: corrupt: {} unexpected bytes after the contact states", path, r.remaining());
+
+  // Bone 0 is the simulation bone (world space) and every other bone hangs below
+  // it, so its transforms are relative to it: the database's convention.
+  for (uint32_t j = 0; j < nb; ++j) {
+    const int p = parents[j];
+    if (j == 0 ? p != -1 : (p < 0 || p >= static_cast<int>(j))) {
+      fail("{}: corrupt: bone {} has parent {}; expected {}", path, j, p,
+           j == 0 ? "-1 (bone 0 is the simulation bone)" : "a bone before it (0 to " + std::to_string(j - 1) + ")");
+    }
+  }
+  int expect = 0;
+  for (size_t i = 0; i < starts.size(); ++i) {
+    if (starts[i] != expect || stops[i] <= starts[i]) {
+      fail("{}: corrupt: range {} is [{}, {}); expected it to start at {} and be non-empty (ranges tile the frames in order)",
+           path, i, starts[i], stops[i], expect);
+    }
+    expect = stops[i];
+  }
+  if (expect != static_cast<int>(nf)) fail("{}: corrupt: the ranges cover {} frames of {}", path, expect, nf);
+  for (size_t i = 0; i < contacts.size(); ++i) {
+    if (contacts[i] > 1) fail("{}: corrupt: contact state {} at frame {} is not 0 or 1", path, contacts[i], i / nc);
+  }
+  if (!names.empty() && names.size() != nb) {
+    fail("{}: {} bone names given for a file of {} bones", path, names.size(), nb);
+  }
+
+  MotionDatabase db;
+  db.profile = profile ? profile->name : "";
+  db.fps = fps;
+  db.num_frames = static_cast<int>(nf);
+  db.num_bones = static_cast<int>(nb);
+  db.bone_positions = to_vec3s(pos);
+  db.bone_velocities = to_vec3s(vel);
+  db.bone_rotations = to_quats(rot);
+  db.bone_angular_velocities = to_vec3s(angvel);
+  db.contacts = std::move(contacts);
+
+  // The file has no rest pose: frame 0's local positions are the best offsets
+  // it offers (exact for joints without translation channels).
+  Skeleton& s = db.skeleton;
+  for (uint32_t j = 0; j < nb; ++j) {
+    s.names.push_back(names.empty() ? "bone" + std::to_string(j) : names[j]);
+    s.parents.push_back(parents[j]);
+    s.offsets.push_back(j == 0 ? Vec3::Zero() : db.bone_positions[j]);
+  }
+
+  if (profile) {
+    // The profile names capture joints, so apply it to the capture skeleton
+    // (bone 0 dropped) and shift its indices up, as build_clip_database does.
+    Skeleton cap;
+    for (uint32_t j = 1; j < nb; ++j) {
+      cap.names.push_back(s.names[j]);
+      cap.parents.push_back(s.parents[j] == 0 ? -1 : s.parents[j] - 1);
+      cap.offsets.push_back(s.offsets[j]);
+    }
+    try {
+      profile->apply(cap);
+    } catch (const Error& e) {
+      fail("{}: {}", path, e.what());
+    }
+    auto shift = [](int j) { return j < 0 ? -1 : j + 1; };
+    s.roles = cap.roles;
+    s.roles.hips = shift(cap.roles.hips);
+    s.roles.root_position = shift(cap.roles.root_position);
+    s.roles.root_direction = shift(cap.roles.root_direction);
+    s.roles.left_foot = shift(cap.roles.left_foot);
+    s.roles.right_foot = shift(cap.roles.right_foot);
+    s.roles.left_toe = shift(cap.roles.left_toe);
+    s.roles.right_toe = shift(cap.roles.right_toe);
+    for (auto& c : s.roles.contacts) c.joint = shift(c.joint);
+    s.mirror.assign(nb, 0);
+    for (uint32_t j = 0; j + 1 < nb; ++j) s.mirror[j + 1] = cap.mirror[j] + 1;
+    s.mirror_local_flip = cap.mirror_local_flip;
+    db.contact_bones = s.detect_contact_joints();
+    if (db.contact_bones.size() != nc) {
+      fail("{}: the file holds contact states of {} joints but profile '{}' has {} detect contacts", path, nc,
+           profile->name, db.contact_bones.size());
+    }
+  } else if (nc > 0) {
+    // Which joints the contact columns belong to is only known through a profile.
+    fail("{}: the file holds contact states of {} joints but no skeleton profile was given to say which joints they are; "
+         "pass the profile the database was built with",
+         path, nc);
+  }
+
+  // The format has no labels: re-infer them as the importer does, from the
+  // simulation bone's speed and its velocity-vs-facing angle.
+  const GaitThresholds thresholds = profile ? profile->gait : GaitThresholds{};
+  db.gait_speed.resize(nf);
+  db.gait_direction.resize(nf);
+  for (uint32_t f = 0; f < nf; ++f) {
+    const size_t i = static_cast<size_t>(f) * nb;
+    const Vec3 v = db.bone_velocities[i];
+    const Vec3 facing = db.bone_rotations[i] * Vec3::UnitZ();
+    const float speed = Vec3(v.x(), 0.0f, v.z()).norm();
+    float angle = 0.0f;
+    if (speed > 1e-6f) angle = std::atan2(facing.cross(v).y(), facing.dot(v)) * kRadToDeg;
+    infer_gait(speed, angle, thresholds, &db.gait_speed[f], &db.gait_direction[f]);
+  }
+
+  const std::string stem = std::filesystem::path(path).stem().string();
+  for (size_t i = 0; i < starts.size(); ++i) db.ranges.push_back({starts[i], stops[i], stem + "_r" + std::to_string(i), false});
+
+  try {
+    db.validate();
+  } catch (const Error& e) {
+    fail("{}: invalid content: {}", path, e.what());
+  }
+  return db;
+}
+
+}  // namespace trajaug

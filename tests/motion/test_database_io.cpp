@@ -1,0 +1,637 @@
+// File formats of the motion database: .tadb round trip and refusals, Holden
+// `database.bin` interop, and BVH export of database ranges. Test databases are
+// imported from a real capture (shared/reference/xia-bvh, CMU skeleton, 120 Hz
+// -> 60 Hz) with its mirrored copy, so every array holds real values.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "motion/bvh.h"
+#include "motion/clip_ops.h"
+#include "motion/database.h"
+#include "motion/database_builder.h"
+#include "motion/database_export.h"
+#include "motion/error.h"
+#include "motion/file_io.h"
+#include "motion/holden_io.h"
+#include "motion/skeleton_profile.h"
+#include "motion/tadb_io.h"
+
+namespace trajaug {
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* const kCapture = TRAJAUG_SHARED_DIR "/reference/xia-bvh/neutral_01_000.bvh";
+
+// A fresh directory per test, removed afterwards.
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    path_ = fs::temp_directory_path() /
+            ("trajaug_test_dbio_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  const fs::path& path() const { return path_; }
+  std::vector<std::string> entries() const {
+    std::vector<std::string> out;
+    for (const auto& e : fs::directory_iterator(path_)) out.push_back(e.path().filename().string());
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+
+ private:
+  fs::path path_;
+};
+
+const SkeletonProfile& cmu() {
+  static const SkeletonProfile p = SkeletonProfile::load("cmu");
+  return p;
+}
+
+// Imported once: the original clip and its mirror (two ranges).
+const MotionDatabase& capture_db() {
+  static const MotionDatabase db = [] {
+    ImportOptions opts;
+    opts.mirror = true;
+    return import_bvh({kCapture}, cmu(), opts);
+  }();
+  return db;
+}
+
+void write_bytes(const std::string& path, const std::vector<uint8_t>& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  ASSERT_TRUE(out.good()) << path;
+}
+
+std::vector<uint8_t> read_bytes(const std::string& path) { return read_binary_file(path, int64_t{1} << 30); }
+
+// Runs fn and checks it throws Error whose text holds every one of `parts`.
+void expect_error(const std::function<void()>& fn, const std::vector<std::string>& parts,
+                  const std::vector<std::string>& absent = {}) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    for (const auto& p : parts) EXPECT_NE(what.find(p), std::string::npos) << "'" << p << "' missing from: " << what;
+    for (const auto& p : absent) EXPECT_EQ(what.find(p), std::string::npos) << "'" << p << "' unexpected in: " << what;
+    return;
+  }
+  ADD_FAILURE() << "expected trajaug::Error mentioning " << (parts.empty() ? "" : parts[0]);
+}
+
+template <typename T>
+bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+bool same_roles(const SkeletonRoles& a, const SkeletonRoles& b) {
+  if (a.hips != b.hips || a.root_position != b.root_position || a.root_direction != b.root_direction ||
+      a.left_foot != b.left_foot || a.right_foot != b.right_foot || a.left_toe != b.left_toe ||
+      a.right_toe != b.right_toe || a.root_direction_axis != b.root_direction_axis ||
+      a.contacts.size() != b.contacts.size()) {
+    return false;
+  }
+  for (size_t i = 0; i < a.contacts.size(); ++i) {
+    if (a.contacts[i].joint != b.contacts[i].joint || a.contacts[i].detect != b.contacts[i].detect ||
+        std::memcmp(&a.contacts[i].height_threshold_m, &b.contacts[i].height_threshold_m, sizeof(float)) != 0) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void expect_same_motion(const MotionDatabase& a, const MotionDatabase& b) {
+  EXPECT_EQ(a.num_frames, b.num_frames);
+  EXPECT_EQ(a.num_bones, b.num_bones);
+  EXPECT_TRUE(same_bytes(a.bone_positions, b.bone_positions));
+  EXPECT_TRUE(same_bytes(a.bone_rotations, b.bone_rotations));
+  EXPECT_TRUE(same_bytes(a.bone_velocities, b.bone_velocities));
+  EXPECT_TRUE(same_bytes(a.bone_angular_velocities, b.bone_angular_velocities));
+  EXPECT_EQ(a.contact_bones, b.contact_bones);
+  EXPECT_EQ(a.contacts, b.contacts);
+  EXPECT_EQ(a.skeleton.parents, b.skeleton.parents);
+  ASSERT_EQ(a.ranges.size(), b.ranges.size());
+  for (size_t r = 0; r < a.ranges.size(); ++r) {
+    EXPECT_EQ(a.ranges[r].start, b.ranges[r].start) << r;
+    EXPECT_EQ(a.ranges[r].stop, b.ranges[r].stop) << r;
+  }
+}
+
+void expect_identical(const MotionDatabase& a, const MotionDatabase& b) {
+  expect_same_motion(a, b);
+  EXPECT_EQ(a.profile, b.profile);
+  EXPECT_EQ(std::memcmp(&a.fps, &b.fps, sizeof(float)), 0);
+  EXPECT_EQ(a.skeleton.names, b.skeleton.names);
+  EXPECT_TRUE(same_bytes(a.skeleton.offsets, b.skeleton.offsets));
+  EXPECT_TRUE(same_roles(a.skeleton.roles, b.skeleton.roles));
+  EXPECT_EQ(a.skeleton.mirror, b.skeleton.mirror);
+  EXPECT_EQ(a.skeleton.mirror_local_flip, b.skeleton.mirror_local_flip);
+  EXPECT_TRUE(same_bytes(a.gait_speed, b.gait_speed));
+  EXPECT_TRUE(same_bytes(a.gait_direction, b.gait_direction));
+  for (size_t r = 0; r < std::min(a.ranges.size(), b.ranges.size()); ++r) {
+    EXPECT_EQ(a.ranges[r].source, b.ranges[r].source) << r;
+    EXPECT_EQ(a.ranges[r].mirrored, b.ranges[r].mirrored) << r;
+  }
+}
+
+bool has_temporary(const TempDir& dir) {
+  for (const auto& name : dir.entries()) {
+    if (name.find(".tmp.") != std::string::npos) return true;
+  }
+  return false;
+}
+
+// ---------------------------------------------------------------- .tadb
+
+TEST(TadbIo, TestDatabaseIsRealAndMirrored) {
+  const MotionDatabase& db = capture_db();
+  ASSERT_EQ(db.ranges.size(), 2u);
+  EXPECT_FALSE(db.ranges[0].mirrored);
+  EXPECT_TRUE(db.ranges[1].mirrored);
+  EXPECT_GT(db.num_frames, 200);
+  EXPECT_EQ(db.num_bones, 32);  // simulation bone + 31 CMU joints
+  EXPECT_EQ(db.num_contacts(), 2);
+}
+
+TEST(TadbIo, SerializeRoundTripIsBitExact) {
+  const MotionDatabase& db = capture_db();
+  const std::vector<uint8_t> bytes = serialize_tadb(db);
+  const MotionDatabase back = deserialize_tadb(bytes.data(), bytes.size(), "memory");
+  expect_identical(db, back);
+  // Serializing the copy gives the same bytes: nothing was lost or reordered.
+  EXPECT_EQ(serialize_tadb(back), bytes);
+}
+
+TEST(TadbIo, SaveLoadRoundTripLeavesNoTemporary) {
+  TempDir dir;
+  const std::string path = dir.file("db.tadb");
+  save_tadb(path, capture_db());
+  EXPECT_TRUE(is_tadb_file(path));
+  expect_identical(capture_db(), load_tadb(path));
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"db.tadb"});
+  // Overwriting goes through the temporary name too.
+  save_tadb(path, capture_db());
+  EXPECT_FALSE(has_temporary(dir));
+  EXPECT_EQ(read_bytes(path), serialize_tadb(capture_db()));
+}
+
+TEST(TadbIo, RefusesTruncatedFile) {
+  TempDir dir;
+  const std::vector<uint8_t> bytes = serialize_tadb(capture_db());
+  const std::string path = dir.file("cut.tadb");
+  // Inside the magic, inside the header, just past it, inside the bone arrays,
+  // one byte short of the CRC.
+  for (size_t cut : {size_t{3}, size_t{10}, size_t{19}, size_t{40}, bytes.size() / 2, bytes.size() - 1}) {
+    write_bytes(path, std::vector<uint8_t>(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(cut)));
+    SCOPED_TRACE(cut);
+    expect_error([&] { load_tadb(path); }, {path, "truncated"});
+  }
+}
+
+TEST(TadbIo, RefusesEmptyFile) {
+  TempDir dir;
+  const std::string path = dir.file("empty.tadb");
+  write_bytes(path, {});
+  expect_error([&] { load_tadb(path); }, {path, "truncated"});
+  EXPECT_FALSE(is_tadb_file(path));
+}
+
+TEST(TadbIo, RefusesFlippedByte) {
+  TempDir dir;
+  std::vector<uint8_t> bytes = serialize_tadb(capture_db());
+  const std::string path = dir.file("flip.tadb");
+  for (size_t at : {size_t{20}, bytes.size() / 2, bytes.size() - 5}) {
+    std::vector<uint8_t> bad = bytes;
+    bad[at] ^= 0x10;
+    write_bytes(path, bad);
+    SCOPED_TRACE(at);
+    expect_error([&] { load_tadb(path); }, {path, "CRC"});
+  }
+}
+
+TEST(TadbIo, RefusesOtherVersionBeforeCrc) {
+  TempDir dir;
+  std::vector<uint8_t> bytes = serialize_tadb(capture_db());
+  const uint32_t other = kTadbVersion + 1;
+  std::memcpy(bytes.data() + 4, &other, 4);  // the CRC is now wrong too: the version must be reported first
+  const std::string path = dir.file("v2.tadb");
+  write_bytes(path, bytes);
+  expect_error([&] { load_tadb(path); }, {path, "version " + std::to_string(other)}, {"CRC"});
+}
+
+TEST(TadbIo, RefusesBadMagic) {
+  TempDir dir;
+  std::vector<uint8_t> bytes = serialize_tadb(capture_db());
+  bytes[0] = 'X';
+  const std::string path = dir.file("magic.tadb");
+  write_bytes(path, bytes);
+  expect_error([&] { load_tadb(path); }, {path, "magic"});
+  EXPECT_FALSE(is_tadb_file(path));
+}
+
+TEST(TadbIo, RefusesNonFiniteValueWithValidCrc) {
+  TempDir dir;
+  const std::string path = dir.file("nan.tadb");
+  const float sentinel = 12345.678f;
+  for (float poison : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
+    // Plant a sentinel in one velocity, find its bytes, replace them with the
+    // poison and fix the CRC so only validation can catch it.
+    MotionDatabase db = capture_db();
+    db.bone_velocities[db.index(db.num_frames / 2, 7)].y() = sentinel;
+    std::vector<uint8_t> bytes = serialize_tadb(db);
+    size_t found = 0, at = 0;
+    for (size_t i = 16; i + 4 <= bytes.size() - 4; ++i) {
+      if (std::memcmp(bytes.data() + i, &sentinel, 4) == 0) {
+        ++found;
+        at = i;
+      }
+    }
+    ASSERT_EQ(found, 1u);
+    std::memcpy(bytes.data() + at, &poison, 4);
+    const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
+    std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+    write_bytes(path, bytes);
+    SCOPED_TRACE(poison);
+    expect_error([&] { load_tadb(path); }, {path, "non-finite", "frame " + std::to_string(db.num_frames / 2)}, {"CRC"});
+  }
+}
+
+TEST(TadbIo, FailedSaveLeavesNoFile) {
+  TempDir dir;
+  // The directory does not exist: the write fails and nothing appears.
+  const std::string missing = dir.file("no_such_dir/db.tadb");
+  EXPECT_THROW(save_tadb(missing, capture_db()), Error);
+  EXPECT_FALSE(fs::exists(missing));
+  EXPECT_FALSE(fs::exists(dir.file("no_such_dir")));
+  // An invalid database is refused before anything is written.
+  MotionDatabase bad = capture_db();
+  bad.bone_positions[3].x() = std::numeric_limits<float>::quiet_NaN();
+  const std::string path = dir.file("bad.tadb");
+  EXPECT_THROW(save_tadb(path, bad), Error);
+  EXPECT_TRUE(dir.entries().empty());
+  // A failed overwrite keeps the old file intact.
+  save_tadb(path, capture_db());
+  EXPECT_THROW(save_tadb(path, bad), Error);
+  EXPECT_EQ(read_bytes(path), serialize_tadb(capture_db()));
+  EXPECT_FALSE(has_temporary(dir));
+}
+
+// ---------------------------------------------------------------- Holden database.bin
+
+TEST(HoldenIo, ExportLoadRoundTripIsBitExact) {
+  TempDir dir;
+  const MotionDatabase& db = capture_db();
+  const std::string path = dir.file("database.bin");
+  save_holden_database(path, db);
+  EXPECT_FALSE(has_temporary(dir));
+
+  // The layout is the reference's: four F,B-prefixed bone blocks, parents,
+  // starts, stops, contacts; quaternions w first.
+  const std::vector<uint8_t> bytes = read_bytes(path);
+  const size_t nf = db.num_frames, nb = db.num_bones, nr = db.ranges.size(), nc = db.num_contacts();
+  EXPECT_EQ(bytes.size(), 4 * 8 + nf * nb * (3 + 3 + 4 + 3) * 4 + 4 + 4 * nb + 2 * (4 + 4 * nr) + 8 + nf * nc);
+  uint32_t head[2];
+  std::memcpy(head, bytes.data(), 8);
+  EXPECT_EQ(head[0], nf);
+  EXPECT_EQ(head[1], nb);
+  float w0;
+  const size_t rot_at = 2 * (8 + nf * nb * 12) + 8;
+  std::memcpy(&w0, bytes.data() + rot_at, 4);
+  EXPECT_EQ(w0, db.bone_rotations[0].w());
+
+  const MotionDatabase back = load_holden_database(path, db.skeleton.names, &cmu(), 60.0f);
+  expect_same_motion(db, back);
+  EXPECT_EQ(back.skeleton.names, db.skeleton.names);
+  EXPECT_TRUE(same_roles(back.skeleton.roles, db.skeleton.roles));
+  EXPECT_EQ(back.skeleton.mirror, db.skeleton.mirror);
+  EXPECT_EQ(back.skeleton.mirror_local_flip, db.skeleton.mirror_local_flip);
+  EXPECT_EQ(back.profile, "cmu");
+  EXPECT_EQ(back.fps, 60.0f);
+  // Labels are re-inferred with the same rule and thresholds as the importer.
+  EXPECT_TRUE(same_bytes(back.gait_speed, db.gait_speed));
+  EXPECT_TRUE(same_bytes(back.gait_direction, db.gait_direction));
+  ASSERT_EQ(back.ranges.size(), 2u);
+  EXPECT_EQ(back.ranges[0].source, "database_r0");
+  EXPECT_EQ(back.ranges[1].source, "database_r1");
+  // Offsets come from frame 0; exact for joints without translation channels.
+  for (int j = 2; j < db.num_bones; ++j) EXPECT_LT((back.skeleton.offsets[j] - db.skeleton.offsets[j]).norm(), 1e-5f);
+  // And the copy exports to the same bytes.
+  const std::string again = dir.file("again.bin");
+  save_holden_database(again, back);
+  EXPECT_EQ(read_bytes(again), bytes);
+}
+
+TEST(HoldenIo, ContactsNeedAProfile) {
+  TempDir dir;
+  const std::string path = dir.file("database.bin");
+  save_holden_database(path, capture_db());
+  expect_error([&] { load_holden_database(path, {}, nullptr, 60.0f); }, {path, "contact", "profile"});
+  // Without contacts and names the file still loads, with numbered bones and no roles.
+  MotionDatabase no_contacts = capture_db();
+  no_contacts.contact_bones.clear();
+  no_contacts.contacts.clear();
+  save_holden_database(path, no_contacts);
+  const MotionDatabase back = load_holden_database(path, {}, nullptr, 30.0f);
+  expect_same_motion(no_contacts, back);
+  EXPECT_EQ(back.skeleton.names[0], "bone0");
+  EXPECT_EQ(back.skeleton.names[31], "bone31");
+  EXPECT_EQ(back.skeleton.roles.hips, -1);
+  EXPECT_EQ(back.fps, 30.0f);
+  // A profile whose joints are not among the names is refused, naming the file.
+  expect_error([&] { load_holden_database(path, {}, &cmu(), 60.0f); }, {path, "Hips"});
+  // So is a name list of the wrong length.
+  expect_error([&] { load_holden_database(path, {"Simulation", "Hips"}, nullptr, 60.0f); }, {path, "names"});
+}
+
+TEST(HoldenIo, RefusesTruncatedFile) {
+  TempDir dir;
+  const std::string good = dir.file("database.bin");
+  save_holden_database(good, capture_db());
+  const std::vector<uint8_t> bytes = read_bytes(good);
+  const std::string path = dir.file("cut.bin");
+  for (size_t cut : {size_t{0}, size_t{6}, size_t{100}, bytes.size() / 2, bytes.size() - 50, bytes.size() - 1}) {
+    write_bytes(path, std::vector<uint8_t>(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(cut)));
+    SCOPED_TRACE(cut);
+    expect_error([&] { load_holden_database(path, capture_db().skeleton.names, &cmu(), 60.0f); }, {path, "truncated"});
+  }
+}
+
+// A small hand-made database.bin: 3 frames, 2 bones (simulation + one joint),
+// no contacts. Each test breaks one field.
+struct HoldenSpec {
+  uint32_t pos_f = 3, pos_b = 2, vel_f = 3, vel_b = 2, rot_f = 3, rot_b = 2, ang_f = 3, ang_b = 2;
+  std::vector<int32_t> parents{-1, 0};
+  std::vector<int32_t> starts{0}, stops{3};
+  uint32_t contact_f = 3, contact_c = 0;
+  std::vector<uint8_t> contacts;
+  float first_position = 0.5f;
+  float first_w = 1.0f;
+  size_t trailing = 0;
+
+  std::vector<uint8_t> bytes() const {
+    BinaryWriter w;
+    auto block = [&](uint32_t f, uint32_t b, int dims, float first, float fill, bool quat) {
+      w.put(f);
+      w.put(b);
+      for (size_t i = 0; i < static_cast<size_t>(f) * b * dims; ++i) {
+        const float identity_w = (quat && i % 4 == 0) ? 1.0f : fill;
+        w.put(i == 0 ? first : identity_w);
+      }
+    };
+    block(pos_f, pos_b, 3, first_position, 0.5f, false);
+    block(vel_f, vel_b, 3, 0.0f, 0.0f, false);
+    block(rot_f, rot_b, 4, first_w, 0.0f, true);
+    block(ang_f, ang_b, 3, 0.0f, 0.0f, false);
+    auto ints = [&](const std::vector<int32_t>& v) {
+      w.put(static_cast<uint32_t>(v.size()));
+      for (int32_t x : v) w.put(x);
+    };
+    ints(parents);
+    ints(starts);
+    ints(stops);
+    w.put(contact_f);
+    w.put(contact_c);
+    w.put_array(contacts);
+    for (size_t i = 0; i < trailing; ++i) w.put<uint8_t>(0);
+    return w.bytes();
+  }
+};
+
+void expect_holden_refused(const HoldenSpec& spec, const std::vector<std::string>& parts) {
+  TempDir dir;
+  const std::string path = dir.file("tiny.bin");
+  write_bytes(path, spec.bytes());
+  std::vector<std::string> all{path};
+  all.insert(all.end(), parts.begin(), parts.end());
+  expect_error([&] { load_holden_database(path, {}, nullptr, 60.0f); }, all);
+}
+
+TEST(HoldenIo, TinyFileLoads) {
+  TempDir dir;
+  const std::string path = dir.file("tiny.bin");
+  write_bytes(path, HoldenSpec{}.bytes());
+  const MotionDatabase db = load_holden_database(path, {"Simulation", "Hips"}, nullptr, 60.0f);
+  EXPECT_EQ(db.num_frames, 3);
+  EXPECT_EQ(db.num_bones, 2);
+  EXPECT_EQ(db.skeleton.parents, (std::vector<int>{-1, 0}));
+  EXPECT_EQ(db.skeleton.offsets[1], Vec3(0.5f, 0.5f, 0.5f));
+  EXPECT_EQ(db.skeleton.offsets[0], Vec3::Zero());
+  ASSERT_EQ(db.ranges.size(), 1u);
+  EXPECT_EQ(db.ranges[0].source, "tiny_r0");
+  EXPECT_EQ(db.gait_speed[1], GaitSpeed::kIdle);
+}
+
+TEST(HoldenIo, RefusesInconsistentCounts) {
+  {
+    HoldenSpec s;
+    s.vel_f = 4;
+    expect_holden_refused(s, {"inconsistent", "bone velocities"});
+  }
+  {
+    HoldenSpec s;
+    s.rot_b = 3;
+    expect_holden_refused(s, {"inconsistent", "bone rotations"});
+  }
+  {
+    HoldenSpec s;
+    s.ang_f = 2;
+    expect_holden_refused(s, {"inconsistent", "bone angular velocities"});
+  }
+  {
+    HoldenSpec s;
+    s.parents = {-1, 0, 1};
+    expect_holden_refused(s, {"inconsistent", "parents"});
+  }
+  {
+    HoldenSpec s;
+    s.starts = {0, 1};
+    expect_holden_refused(s, {"inconsistent", "range"});
+  }
+  {
+    HoldenSpec s;
+    s.contact_f = 2;
+    expect_holden_refused(s, {"inconsistent", "contact"});
+  }
+  {
+    HoldenSpec s;  // more contact joints than bones
+    s.contact_c = 3;
+    s.contacts.assign(9, 0);
+    expect_holden_refused(s, {"contact joints"});
+  }
+  {
+    HoldenSpec s;
+    s.pos_f = 0;
+    s.vel_f = s.rot_f = s.ang_f = s.contact_f = 0;
+    s.starts.clear();
+    s.stops.clear();
+    expect_holden_refused(s, {"0 frames"});
+  }
+}
+
+TEST(HoldenIo, RefusesBadContent) {
+  {
+    HoldenSpec s;
+    s.parents = {-1, 1};  // a bone cannot be its own parent
+    expect_holden_refused(s, {"bone 1 has parent 1"});
+  }
+  {
+    HoldenSpec s;
+    s.parents = {0, 0};  // bone 0 is the simulation bone, a root
+    expect_holden_refused(s, {"bone 0 has parent 0"});
+  }
+  {
+    HoldenSpec s;
+    s.stops = {2};  // ranges must cover every frame
+    expect_holden_refused(s, {"ranges cover 2 frames of 3"});
+  }
+  {
+    HoldenSpec s;
+    s.starts = {0, 2};
+    s.stops = {1, 3};  // a gap at frame 1
+    expect_holden_refused(s, {"range 1"});
+  }
+  {
+    HoldenSpec s;
+    s.first_position = std::numeric_limits<float>::quiet_NaN();
+    expect_holden_refused(s, {"bone positions", "not finite"});
+  }
+  {
+    HoldenSpec s;
+    s.first_w = 2.0f;  // non-unit rotation: refused by validation
+    expect_holden_refused(s, {"invalid content", "non-unit"});
+  }
+  {
+    HoldenSpec s;
+    s.contact_c = 1;
+    s.contacts = {0, 7, 1};
+    // The 0/1 check comes before the question of which joints the columns are.
+    expect_holden_refused(s, {"not 0 or 1"});
+  }
+  {
+    HoldenSpec s;
+    s.trailing = 3;
+    expect_holden_refused(s, {"3 unexpected bytes"});
+  }
+}
+
+// ---------------------------------------------------------------- BVH export
+
+TEST(DatabaseExport, CaptureSkeletonDropsSimulationBone) {
+  const MotionDatabase& db = capture_db();
+  const Skeleton s = capture_skeleton(db);
+  ASSERT_EQ(s.num_bones(), db.num_bones - 1);
+  s.validate();
+  for (int j = 0; j < s.num_bones(); ++j) {
+    EXPECT_EQ(s.names[j], db.skeleton.names[j + 1]);
+    EXPECT_EQ(s.parents[j], db.skeleton.parents[j + 1] - 1 < 0 ? -1 : db.skeleton.parents[j + 1] - 1);
+    EXPECT_EQ(s.mirror[j], db.skeleton.mirror[j + 1] - 1);
+  }
+  EXPECT_EQ(s.parents[0], -1);
+  EXPECT_EQ(s.names[s.roles.hips], "Hips");
+  EXPECT_EQ(s.names[s.roles.root_position], "Spine1");
+  EXPECT_EQ(s.names[s.roles.left_toe], "LeftToeBase");
+  EXPECT_EQ(s.names[s.mirror[s.roles.left_toe]], "RightToeBase");
+  ASSERT_EQ(s.roles.contacts.size(), 4u);
+  EXPECT_EQ(s.names[s.roles.contacts[1].joint], "RightToeBase");
+  EXPECT_EQ(s.detect_contact_joints().size(), 2u);
+}
+
+TEST(DatabaseExport, RangeClipIsWorldSpace) {
+  const MotionDatabase& db = capture_db();
+  const Skeleton skel = capture_skeleton(db);
+  const int nb = db.num_bones;
+  std::vector<Vec3> p(nb), v(nb), av(nb);
+  std::vector<Quat> r(nb);
+  for (int range = 0; range < 2; ++range) {
+    const Clip clip = range_clip(db, range);
+    EXPECT_EQ(clip.name, db.ranges[range].source);
+    EXPECT_EQ(clip.mirrored, db.ranges[range].mirrored);
+    EXPECT_EQ(clip.fps, db.fps);
+    ASSERT_EQ(clip.num_frames, db.ranges[range].length());
+    clip.validate(skel);
+    std::vector<Vec3> wp;
+    std::vector<Quat> wr;
+    clip_world(skel, clip, wp, wr);
+    for (int f = 0; f < clip.num_frames; ++f) {
+      database_world(db, db.ranges[range].start + f, p.data(), r.data(), v.data(), av.data());
+      for (int j = 1; j < nb; ++j) {
+        ASSERT_LT((wp[static_cast<size_t>(f) * (nb - 1) + j - 1] - p[j]).norm(), 1e-5f) << f << " " << j;
+        ASSERT_LT(wr[static_cast<size_t>(f) * (nb - 1) + j - 1].angularDistance(r[j]), 1e-4f) << f << " " << j;
+      }
+    }
+  }
+  EXPECT_THROW(range_clip(db, 2), Error);
+}
+
+TEST(DatabaseExport, BvhReimportMatchesWorldPositions) {
+  TempDir dir;
+  const MotionDatabase& db = capture_db();
+  const std::string out = (dir.path() / "bvh" / "nested").string();  // created by the export
+  const std::vector<std::string> paths = export_database_bvh(db, out, cmu().units_to_m);
+  ASSERT_EQ(paths.size(), 2u);
+  EXPECT_EQ(fs::path(paths[0]).filename().string(), "neutral_01_000_r0.bvh");
+  EXPECT_EQ(fs::path(paths[1]).filename().string(), "neutral_01_000_mirror_r1.bvh");
+  for (const auto& e : fs::directory_iterator(out)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos);
+  }
+
+  const int nb = db.num_bones;
+  std::vector<Vec3> p0(nb), v0(nb), a0(nb), p1(nb), v1(nb), a1(nb);
+  std::vector<Quat> r0(nb), r1(nb);
+  for (size_t range = 0; range < paths.size(); ++range) {
+    SCOPED_TRACE(paths[range]);
+    const MotionDatabase re = import_bvh({paths[range]}, cmu(), ImportOptions{});
+    ASSERT_EQ(re.num_frames, db.ranges[range].length());
+    ASSERT_EQ(re.skeleton.names, db.skeleton.names);
+    EXPECT_EQ(re.ranges[0].source, fs::path(paths[range]).stem().string());
+    float worst_m = 0.0f, worst_rad = 0.0f;
+    for (int f = 0; f < re.num_frames; ++f) {
+      database_world(db, db.ranges[range].start + f, p0.data(), r0.data(), v0.data(), a0.data());
+      database_world(re, f, p1.data(), r1.data(), v1.data(), a1.data());
+      // Bones >= 1 in world space do not depend on how the re-import splits
+      // the root from the (re-smoothed) simulation bone.
+      for (int j = 1; j < nb; ++j) {
+        worst_m = std::max(worst_m, (p0[j] - p1[j]).norm());
+        worst_rad = std::max(worst_rad, r0[j].angularDistance(r1[j]));
+      }
+    }
+    EXPECT_LT(worst_m, 1e-3f);
+    EXPECT_LT(worst_rad, 1e-3f);
+  }
+}
+
+TEST(DatabaseExport, SanitizesSourceNamesAndRefusesBadUnits) {
+  TempDir dir;
+  MotionDatabase db = capture_db();
+  db.ranges[0].source = "../escape/me";
+  const std::vector<std::string> paths = export_database_bvh(db, dir.file("out"), 0.01f);
+  ASSERT_EQ(paths.size(), 2u);
+  EXPECT_EQ(fs::path(paths[0]).parent_path(), fs::path(dir.file("out")));
+  EXPECT_EQ(fs::path(paths[0]).filename().string(), ".._escape_me_r0.bvh");
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"out"});
+  expect_error([&] { export_database_bvh(db, dir.file("out2"), 0.0f); }, {"out2", "unit"});
+}
+
+}  // namespace
+}  // namespace trajaug
