@@ -29,11 +29,14 @@ struct Globals {
   std::string config;
 };
 
-// The top-level sections a config may hold; each stage validates its own.
+// The top-level sections a config may hold. Every section is validated at
+// load, whichever subcommand runs, so a typo anywhere in the file is reported.
 YamlMap load_config(const std::string& path) {
   if (path.empty()) return YamlMap::load_string("{}", "(no config)");
   YamlMap m = YamlMap::load_file(path);
   m.expect_keys({"import", "synth"});
+  ImportOptions::from_yaml(m.map("import"), ImportOptions{});
+  SynthOptions::from_yaml(m.map("synth"), SynthOptions{});
   return m;
 }
 

@@ -26,7 +26,14 @@ class Cursor {
 
   template <typename... Args>
   [[noreturn]] void error(fmt::format_string<Args...> format, Args&&... args) const {
-    throw Error(fmt::format("{}:{}: {}", source_, line_, fmt::format(format, std::forward<Args>(args)...)));
+    throw Error(fmt::format("{}:{}: {}", source_, error_line(), fmt::format(format, std::forward<Args>(args)...)));
+  }
+  // The line to blame: at the end of the text after a final line end, the last line.
+  int error_line() const {
+    if (pos_ >= text_.size() && line_ > 1 && !text_.empty() && (text_.back() == '\n' || text_.back() == '\r')) {
+      return line_ - 1;
+    }
+    return line_;
   }
   [[noreturn]] void error_at(int line, const std::string& msg) const {
     throw Error(fmt::format("{}:{}: {}", source_, line, msg));
@@ -108,7 +115,7 @@ class Cursor {
     const char* e = t.data() + t.size();
     if (!t.empty() && *b == '+') ++b;
     auto [p, ec] = std::from_chars(b, e, v);
-    if (t.empty() || ec != std::errc() || p != e) error("expected a number for {}, found {}", what, describe(t));
+    if (t.empty() || ec != std::errc() || p != e || (b != t.data() && b < e && (*b == '-' || *b == '+'))) error("expected a number for {}, found {}", what, describe(t));
     if (!std::isfinite(v)) error("{} is not finite: {}", what, t);
     return v;
   }
@@ -172,8 +179,9 @@ void parse_joint(Cursor& c, BvhFile& bvh, int parent, int depth, std::set<std::s
   if (name.empty() || name == "{" || name == "}") c.error("expected a joint name, found {}", Cursor::describe(name));
   BvhJoint joint;
   joint.name = std::string(name);
-  // Names may contain spaces in some exporters; join tokens until the brace.
-  while (c.peek_token() != "{" && !c.peek_token().empty() && c.line() == name_line) {
+  // Names may contain spaces in some exporters; join the tokens up to the brace
+  // or the end of the name's line.
+  while (!c.skip_blank_in_line() && c.peek_token() != "{") {
     const std::string_view more = c.token();
     if (more == "OFFSET" || more == "CHANNELS" || more == "JOINT") c.error("expected '{{' after joint name '{}'", joint.name);
     joint.name += " " + std::string(more);
@@ -186,6 +194,7 @@ void parse_joint(Cursor& c, BvhFile& bvh, int parent, int depth, std::set<std::s
   if (ch != "CHANNELS") c.error("expected 'CHANNELS' for joint '{}', found {}", joint.name, Cursor::describe(ch));
   const double count = c.number("the CHANNELS count");
   if (count != 3 && count != 6) c.error("joint '{}': expected 3 or 6 channels, found {}", joint.name, count);
+  bool seen[6] = {false, false, false, false, false, false};
   for (int i = 0; i < static_cast<int>(count); ++i) {
     const std::string_view t = c.token();
     BvhChannel channel;
@@ -193,6 +202,8 @@ void parse_joint(Cursor& c, BvhFile& bvh, int parent, int depth, std::set<std::s
       c.error("joint '{}': unknown channel name {}; expected Xposition, Yposition, Zposition, "
               "Xrotation, Yrotation or Zrotation", joint.name, Cursor::describe(t));
     }
+    if (seen[static_cast<int>(channel)]) c.error("joint '{}': channel '{}' listed twice", joint.name, t);
+    seen[static_cast<int>(channel)] = true;
     joint.channels.push_back(channel);
   }
   int rotations = 0;
@@ -224,7 +235,7 @@ void parse_joint(Cursor& c, BvhFile& bvh, int parent, int depth, std::set<std::s
 }
 
 // Parses the frame lines: one frame per non-blank line, exactly num_channels numbers.
-void parse_frames(Cursor& c, BvhFile& bvh) {
+void parse_frames(Cursor& c, BvhFile& bvh, int frames_line) {
   const std::string_view text = c.text();
   const char* const base = text.data();
   const size_t n = text.size();
@@ -275,7 +286,7 @@ void parse_frames(Cursor& c, BvhFile& bvh) {
       const char* start = (*b == '+') ? b + 1 : b;
       float v;
       auto [p, ec] = std::from_chars(start, e, v);
-      if (ec != std::errc() || p != e) {
+      if (ec != std::errc() || p != e || (start != b && start < e && (*start == '-' || *start == '+'))) {
         if (ec == std::errc::result_out_of_range) {
           c.error_at(line, fmt::format("frame {} value {} is out of range: '{}'", frame + 1, count + 1, std::string(b, e)));
         }
@@ -295,7 +306,7 @@ void parse_frames(Cursor& c, BvhFile& bvh) {
     end_line();
   }
   if (frame != bvh.num_frames) {
-    c.error_at(line, fmt::format("fewer frame lines than declared: 'Frames:' says {}, found {}", bvh.num_frames, frame));
+    c.error_at(frames_line, fmt::format("fewer frame lines than declared: 'Frames:' says {}, found {}", bvh.num_frames, frame));
   }
 }
 
@@ -343,7 +354,7 @@ BvhFile parse_bvh(std::string_view text, const std::string& source) {
   if (c.skip_blank_in_line()) c.error("'Frame Time:' has no value; expected seconds per frame");
   bvh.frame_time_s = c.number("'Frame Time:'");
   if (!(bvh.frame_time_s > 0.0)) c.error("'Frame Time:' must be positive, found {}", bvh.frame_time_s);
-  parse_frames(c, bvh);
+  parse_frames(c, bvh, frames_line);
   return bvh;
 }
 
@@ -430,7 +441,11 @@ Skeleton bvh_skeleton(const BvhFile& bvh, float units_to_m) {
 Clip bvh_to_clip(const BvhFile& bvh, float units_to_m, const std::string& name) {
   Clip clip;
   clip.name = name;
-  clip.fps = static_cast<float>(1.0 / bvh.frame_time_s);
+  // Exporters print the frame time rounded (LaFAN1: 0.033333, Xia: 0.008333); take
+  // the whole rate it stands for, or resampling would drop the last frame.
+  const double rate = 1.0 / bvh.frame_time_s;
+  const double whole = std::round(rate);
+  clip.fps = static_cast<float>(whole > 0.0 && std::abs(rate - whole) < 1e-3 * whole ? whole : rate);
   const int nb = static_cast<int>(bvh.joints.size());
   clip.resize(bvh.num_frames, nb);
   // Per joint: the channel column of each position axis (-1: from the offset),

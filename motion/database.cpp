@@ -83,12 +83,27 @@ void MotionDatabase::validate() const {
   }
 }
 
+void MotionDatabase::reserve_frames(int frames, int bones, int ncontacts) {
+  const size_t n = static_cast<size_t>(frames) * bones;
+  bone_positions.reserve(n);
+  bone_rotations.reserve(n);
+  bone_velocities.reserve(n);
+  bone_angular_velocities.reserve(n);
+  contacts.reserve(static_cast<size_t>(frames) * ncontacts);
+  gait_speed.reserve(frames);
+  gait_direction.reserve(frames);
+}
+
 void MotionDatabase::append(const MotionDatabase& o) {
   if (num_frames == 0 && ranges.empty()) {
-    *this = o;
-    return;
-  }
-  if (o.num_bones != num_bones || o.fps != fps || o.skeleton.names != skeleton.names || o.contact_bones != contact_bones) {
+    // Adopt the skeleton and metadata, keep any reserved capacity.
+    skeleton = o.skeleton;
+    profile = o.profile;
+    fps = o.fps;
+    num_bones = o.num_bones;
+    contact_bones = o.contact_bones;
+  } else if (o.num_bones != num_bones || o.fps != fps || o.skeleton.names != skeleton.names ||
+             o.contact_bones != contact_bones) {
     fail("database append: '{}' has another skeleton, rate or contact set", o.ranges.empty() ? "" : o.ranges[0].source);
   }
   auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };

@@ -58,6 +58,8 @@ struct MotionDatabase {
   void validate() const;
   // Appends another database of the same skeleton and rate (ranges shifted).
   void append(const MotionDatabase& other);
+  // Reserves room for `frames` frames so a sequence of appends copies once.
+  void reserve_frames(int frames, int bones, int contacts);
 };
 
 // World positions, rotations, velocities and angular velocities of one frame.

@@ -307,6 +307,9 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
     if (!e.empty()) throw Error(e);
   }
   MotionDatabase db;
+  int total = 0;
+  for (const auto& p : parts) total += p.num_frames;
+  db.reserve_frames(total, parts.empty() ? 0 : parts[0].num_bones, parts.empty() ? 0 : parts[0].num_contacts());
   for (const auto& p : parts) db.append(p);
   db.validate();
   return db;

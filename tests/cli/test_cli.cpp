@@ -8,15 +8,15 @@
 
 namespace {
 
-struct Run {
+struct RunResult {
   int code = -1;
   std::string output;
 };
 
 // Runs the trajaug binary with a shell command line, capturing stdout+stderr.
-Run run(const std::string& args) {
+RunResult run(const std::string& args) {
   const std::string cmd = std::string(TRAJAUG_BINARY) + " " + args + " 2>&1";
-  Run r;
+  RunResult r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
   std::array<char, 4096> buf;
@@ -35,10 +35,10 @@ std::string temp_dir(const std::string& name) {
 }
 
 TEST(Cli, VersionAndHelp) {
-  const Run v = run("--version");
+  const RunResult v = run("--version");
   EXPECT_EQ(v.code, 0);
   EXPECT_NE(v.output.find("trajaug "), std::string::npos);
-  const Run h = run("--help");
+  const RunResult h = run("--help");
   EXPECT_EQ(h.code, 0);
   for (const char* sub : {"synth-capture", "import", "info", "export"}) {
     EXPECT_NE(h.output.find(sub), std::string::npos) << sub;
@@ -51,7 +51,7 @@ TEST(Cli, UnknownConfigKeyNamesKeyAndFile) {
   const std::string dir = temp_dir("cfg");
   const std::string cfg = dir + "/bad.yaml";
   std::ofstream(cfg) << "import:\n  fps: 60\n  mirorr: true\n";
-  const Run r = run("--config " + cfg + " info " + cfg);
+  const RunResult r = run("--config " + cfg + " info " + cfg);
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("mirorr"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("bad.yaml"), std::string::npos) << r.output;
@@ -61,7 +61,7 @@ TEST(Cli, OutOfRangeConfigValueIsRefused) {
   const std::string dir = temp_dir("range");
   const std::string cfg = dir + "/range.yaml";
   std::ofstream(cfg) << "import:\n  fps: -5\n";
-  const Run r = run("--config " + cfg + " import " + dir + " --profile lafan1 --out " + dir + "/x.tadb");
+  const RunResult r = run("--config " + cfg + " import " + dir + " --profile lafan1 --out " + dir + "/x.tadb");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("import.fps"), std::string::npos) << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir + "/x.tadb"));

@@ -1,0 +1,541 @@
+// Import: the Xia captures through the cmu profile into a 60 Hz mirrored
+// database (ranges, frame counts, simulation bone, velocities, mirroring),
+// contact and gait labelling, label-file overrides, resampling, and the strict
+// loading of skeleton profiles.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "motion/bvh.h"
+#include "motion/clip.h"
+#include "motion/clip_ops.h"
+#include "motion/database.h"
+#include "motion/database_builder.h"
+#include "motion/error.h"
+#include "motion/skeleton.h"
+#include "motion/skeleton_profile.h"
+
+namespace trajaug {
+namespace {
+
+struct XiaTake {
+  const char* stem;
+  int frames_120hz;
+};
+constexpr XiaTake kXia[] = {{"angry_13_000", 140}, {"neutral_01_000", 327}, {"old_13_000", 189}};
+
+std::string xia_path(const std::string& stem) {
+  return std::string(TRAJAUG_SHARED_DIR) + "/reference/xia-bvh/" + stem + ".bvh";
+}
+
+std::vector<std::string> xia_paths() {
+  std::vector<std::string> out;
+  for (const XiaTake& t : kXia) out.push_back(xia_path(t.stem));
+  return out;
+}
+
+std::string temp_path(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("trajaug_test_import_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs `f`, expects trajaug::Error, returns its message ("" and a failure otherwise).
+template <typename F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected trajaug::Error";
+  return "";
+}
+
+bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+ImportOptions xia_options() {
+  ImportOptions o;
+  o.fps = 60.0f;
+  o.mirror = true;
+  o.threads = 2;
+  return o;
+}
+
+// The three takes, mirrored, at 60 Hz; built once for the tests that read it.
+const MotionDatabase& xia_database() {
+  static const MotionDatabase db = import_bvh(xia_paths(), SkeletonProfile::load("cmu"), xia_options());
+  return db;
+}
+
+// World transforms of every bone of one database frame.
+struct World {
+  std::vector<Vec3> pos, vel, angvel;
+  std::vector<Quat> rot;
+};
+World world_of(const MotionDatabase& db, int frame) {
+  World w;
+  w.pos.resize(db.num_bones);
+  w.vel.resize(db.num_bones);
+  w.angvel.resize(db.num_bones);
+  w.rot.resize(db.num_bones);
+  database_world(db, frame, w.pos.data(), w.rot.data(), w.vel.data(), w.angvel.data());
+  return w;
+}
+
+// ---------------------------------------------------------------------------
+// The Xia import.
+
+TEST(ImportXia, RangesAndFrameCounts) {
+  const MotionDatabase& db = xia_database();
+  EXPECT_EQ(db.profile, "cmu");
+  EXPECT_EQ(db.fps, 60.0f);
+  ASSERT_EQ(db.ranges.size(), 6u);
+  int total = 0;
+  for (size_t t = 0; t < 3; ++t) {
+    const int n = kXia[t].frames_120hz;
+    // 120 Hz -> 60 Hz keeps every other source frame: floor((n - 1) / 2) + 1.
+    // The 6-decimal `Frame Time: 0.008333` must count as 120 Hz, or the last
+    // source frame would be lost to a step of 2.00008 frames.
+    const int expect = (n - 1) / 2 + 1;
+    for (int m = 0; m < 2; ++m) {
+      const ClipRange& r = db.ranges[2 * t + m];
+      SCOPED_TRACE(r.source);
+      EXPECT_EQ(r.source, kXia[t].stem);
+      EXPECT_EQ(r.mirrored, m == 1);
+      EXPECT_EQ(r.start, total);
+      EXPECT_EQ(r.length(), expect) << "source frames at 120 Hz: " << n;
+      total = r.stop;
+    }
+  }
+  EXPECT_EQ(db.num_frames, total);
+}
+
+TEST(ImportXia, SkeletonAndValidation) {
+  const MotionDatabase& db = xia_database();
+  EXPECT_NO_THROW(db.validate());
+  ASSERT_EQ(db.num_bones, 32);
+  EXPECT_EQ(db.skeleton.names[0], "Simulation");
+  EXPECT_EQ(db.skeleton.parents[0], -1);
+  EXPECT_EQ(db.skeleton.names[1], "Hips");
+  EXPECT_EQ(db.skeleton.parents[1], 0);
+  EXPECT_EQ(db.skeleton.roles.hips, 1);
+  EXPECT_EQ(db.skeleton.names[db.skeleton.roles.left_toe], "LeftToeBase");
+  ASSERT_EQ(db.contact_bones.size(), 2u);
+  EXPECT_EQ(db.skeleton.names[db.contact_bones[0]], "LeftToeBase");
+  EXPECT_EQ(db.skeleton.names[db.contact_bones[1]], "RightToeBase");
+  EXPECT_EQ(db.skeleton.names[db.skeleton.mirror[db.skeleton.find("LHipJoint")]], "RHipJoint");
+  EXPECT_EQ(db.skeleton.names[db.skeleton.mirror[db.skeleton.find("LeftHand")]], "RightHand");
+  EXPECT_EQ(db.skeleton.mirror[db.skeleton.find("Spine1")], db.skeleton.find("Spine1"));
+}
+
+TEST(ImportXia, SimulationBoneOnGroundAndUpright) {
+  const MotionDatabase& db = xia_database();
+  for (int f = 0; f < db.num_frames; ++f) {
+    const size_t i = db.index(f, 0);
+    ASSERT_EQ(db.bone_positions[i].y(), 0.0f) << "frame " << f;
+    const Quat& q = db.bone_rotations[i];
+    ASSERT_LT(std::abs(q.x()) + std::abs(q.z()), 1e-5f) << "frame " << f << ": not a pure yaw";
+  }
+}
+
+// Rerooting under the simulation bone keeps the capture's world pose: frame k of
+// an original range equals source frame 2k at 120 Hz (up to the tiny rate
+// mismatch of the 6-decimal frame time, < 0.02 source frames here).
+TEST(ImportXia, WorldPoseMatchesSource) {
+  const MotionDatabase& db = xia_database();
+  const SkeletonProfile profile = SkeletonProfile::load("cmu");
+  const BvhFile bvh = read_bvh(xia_path(kXia[0].stem));
+  const Skeleton skel = bvh_skeleton(bvh, profile.units_to_m);
+  const Clip clip = bvh_to_clip(bvh, profile.units_to_m, kXia[0].stem);
+  std::vector<Vec3> wp;
+  std::vector<Quat> wr;
+  clip_world(skel, clip, wp, wr);
+  for (int k : {0, 1, 10, 33}) {
+    const World w = world_of(db, db.ranges[0].start + k);
+    for (int j = 0; j < skel.num_bones(); ++j) {
+      EXPECT_LT((w.pos[j + 1] - wp[static_cast<size_t>(2 * k) * skel.num_bones() + j]).norm(), 2e-3f)
+          << "frame " << k << " joint " << skel.names[j];
+    }
+  }
+}
+
+// Local velocities are central differences of local positions (the ends are
+// extrapolated linearly); world velocities from FK agree with differences of
+// world positions.
+TEST(ImportXia, VelocitiesMatchFiniteDifferences) {
+  const MotionDatabase& db = xia_database();
+  const float fps = db.fps;
+  for (const ClipRange& r : db.ranges) {
+    SCOPED_TRACE(r.source + (r.mirrored ? " (mirrored)" : ""));
+    for (int f = r.start + 1; f + 1 < r.stop; ++f) {
+      for (int b = 0; b < db.num_bones; ++b) {
+        const Vec3 fd = (db.bone_positions[db.index(f + 1, b)] - db.bone_positions[db.index(f - 1, b)]) * (0.5f * fps);
+        const Vec3 v = db.bone_velocities[db.index(f, b)];
+        ASSERT_LT((v - fd).norm(), 1e-3f + 1e-4f * fd.norm()) << "frame " << f << " bone " << b;
+        // The angular velocity integrates over two frames to the rotation change.
+        const Quat dq = db.bone_rotations[db.index(f + 1, b)] * db.bone_rotations[db.index(f - 1, b)].conjugate();
+        const Vec3 w = db.bone_angular_velocities[db.index(f, b)];
+        const Quat pred = quat_from_scaled_angle_axis(w * (2.0f / fps));
+        ASSERT_LT(pred.angularDistance(dq), 2e-3f + 0.05f * w.norm() * 2.0f / fps) << "frame " << f << " bone " << b;
+      }
+    }
+    for (int b = 0; b < db.num_bones; ++b) {
+      const auto v = [&](int f) { return db.bone_velocities[db.index(f, b)]; };
+      EXPECT_LT((v(r.start) - (v(r.start + 1) - (v(r.start + 3) - v(r.start + 2)))).norm(), 1e-4f);
+      EXPECT_LT((v(r.stop - 1) - (v(r.stop - 2) + (v(r.stop - 2) - v(r.stop - 3)))).norm(), 1e-4f);
+    }
+  }
+  // World space: FK velocities vs central differences of FK positions. The two
+  // agree to second order in dt (measured: 0.1% of the mean speed).
+  double err = 0.0, speed = 0.0;
+  const ClipRange& r = db.ranges[2];
+  for (int f = r.start + 1; f + 1 < r.stop; ++f) {
+    const World prev = world_of(db, f - 1), cur = world_of(db, f), next = world_of(db, f + 1);
+    for (int b = 0; b < db.num_bones; ++b) {
+      const Vec3 fd = (next.pos[b] - prev.pos[b]) * (0.5f * fps);
+      err += (cur.vel[b] - fd).norm();
+      speed += fd.norm();
+    }
+  }
+  EXPECT_LT(err, 0.01 * speed) << "mean world velocity error relative to the mean speed";
+}
+
+// A mirrored range is the original with world X negated and Left/Right
+// swapped, frame by frame, for every bone of the capture (bones >= 1).
+TEST(ImportXia, MirroredRangeIsReflection) {
+  const MotionDatabase& db = xia_database();
+  const std::vector<int>& mirror = db.skeleton.mirror;
+  for (size_t t = 0; t < 3; ++t) {
+    const ClipRange& a = db.ranges[2 * t];
+    const ClipRange& m = db.ranges[2 * t + 1];
+    SCOPED_TRACE(a.source);
+    ASSERT_EQ(a.length(), m.length());
+    float worst = 0.0f;
+    for (int k = 0; k < a.length(); ++k) {
+      const World wa = world_of(db, a.start + k), wm = world_of(db, m.start + k);
+      for (int j = 1; j < db.num_bones; ++j) {
+        const Vec3 p = wa.pos[j];
+        worst = std::max(worst, (wm.pos[mirror[j]] - Vec3(-p.x(), p.y(), p.z())).norm());
+      }
+    }
+    EXPECT_LT(worst, 2e-3f) << "metres";
+  }
+}
+
+TEST(ImportXia, MirrorTwiceIsIdentity) {
+  const SkeletonProfile profile = SkeletonProfile::load("cmu");
+  const BvhFile bvh = read_bvh(xia_path(kXia[1].stem));
+  Skeleton skel = bvh_skeleton(bvh, profile.units_to_m);
+  profile.apply(skel);
+  EXPECT_NO_THROW(skel.validate());
+  const Clip clip = bvh_to_clip(bvh, profile.units_to_m, kXia[1].stem);
+  const Clip once = mirror_clip(skel, clip);
+  EXPECT_TRUE(once.mirrored);
+  const Clip twice = mirror_clip(skel, once);
+  EXPECT_FALSE(twice.mirrored);
+  ASSERT_EQ(twice.num_frames, clip.num_frames);
+  float pos_err = 0.0f, rot_err = 0.0f, moved = 0.0f;
+  for (size_t i = 0; i < clip.positions.size(); ++i) {
+    pos_err = std::max(pos_err, (twice.positions[i] - clip.positions[i]).norm());
+    rot_err = std::max(rot_err, twice.rotations[i].angularDistance(clip.rotations[i]));
+    moved = std::max(moved, (once.positions[i] - clip.positions[i]).norm());
+  }
+  EXPECT_LT(pos_err, 1e-4f) << "metres";
+  EXPECT_LT(rot_err, 1e-4f) << "radians";
+  EXPECT_GT(moved, 0.01f) << "mirroring once must change the clip";
+}
+
+// ---------------------------------------------------------------------------
+// Contacts and gait labels on constructed signals.
+
+// Window of 6: offsets -3..2, contact when >= 3 of the 6 vote for it; the ends clamp.
+TEST(ImportLabels, ContactMajorityFilter) {
+  constexpr float kThr = 0.15f;
+  std::vector<float> speeds(30, 1.0f);
+  for (int i = 10; i < 20; ++i) speeds[i] = 0.05f;  // a 10-frame contact
+  speeds[15] = 0.5f;                                 // a one-frame glitch inside it
+  speeds[5] = 0.0f;                                  // a one-frame dip outside it
+  speeds[25] = kThr;                                 // exactly the threshold is not a contact
+  speeds[26] = kThr;
+  speeds[27] = kThr;
+  const std::vector<uint8_t> c = detect_contacts(speeds, kThr, 6);
+  ASSERT_EQ(c.size(), speeds.size());
+  for (int i = 0; i < 30; ++i) {
+    // Frames 10..19 are raw contacts: frame i sees i-3..i+2, so 10..20 have >= 3 votes.
+    const bool expect = i >= 10 && i <= 20;
+    EXPECT_EQ(c[i], expect ? 1 : 0) << "frame " << i;
+  }
+  // The clamped ends: raw contact on frames 0 and 1 only.
+  std::vector<float> edge(10, 1.0f);
+  edge[0] = edge[1] = 0.0f;
+  const std::vector<uint8_t> e = detect_contacts(edge, kThr, 6);
+  const std::vector<uint8_t> expect_edge = {1, 1, 1, 0, 0, 0, 0, 0, 0, 0};
+  EXPECT_EQ(e, expect_edge);
+  // A window of 1 is the raw threshold.
+  const std::vector<uint8_t> raw = detect_contacts(speeds, kThr, 1);
+  for (int i = 0; i < 30; ++i) EXPECT_EQ(raw[i], speeds[i] < kThr ? 1 : 0) << "frame " << i;
+}
+
+TEST(ImportLabels, InferGaitAtThresholds) {
+  const GaitThresholds t;  // idle < 0.3 m/s, run > 2.6 m/s, forward <= 45 deg, backward >= 135 deg
+  struct Case {
+    float speed, angle;
+    GaitSpeed gait;
+    GaitDirection dir;
+  };
+  const Case cases[] = {
+      {0.0f, 0.0f, GaitSpeed::kIdle, GaitDirection::kForward},
+      {0.299f, 170.0f, GaitSpeed::kIdle, GaitDirection::kForward},  // idle has no direction
+      {0.3f, 0.0f, GaitSpeed::kWalk, GaitDirection::kForward},
+      {2.6f, 0.0f, GaitSpeed::kWalk, GaitDirection::kForward},
+      {2.601f, 0.0f, GaitSpeed::kRun, GaitDirection::kForward},
+      {1.0f, 45.0f, GaitSpeed::kWalk, GaitDirection::kForward},
+      {1.0f, -45.0f, GaitSpeed::kWalk, GaitDirection::kForward},
+      {1.0f, 45.01f, GaitSpeed::kWalk, GaitDirection::kSideways},
+      {1.0f, -90.0f, GaitSpeed::kWalk, GaitDirection::kSideways},
+      {1.0f, 134.99f, GaitSpeed::kWalk, GaitDirection::kSideways},
+      {1.0f, 135.0f, GaitSpeed::kWalk, GaitDirection::kBackward},
+      {3.0f, -180.0f, GaitSpeed::kRun, GaitDirection::kBackward},
+  };
+  for (const Case& c : cases) {
+    GaitSpeed g = GaitSpeed::kRun;
+    GaitDirection d = GaitDirection::kBackward;
+    infer_gait(c.speed, c.angle, t, &g, &d);
+    EXPECT_EQ(g, c.gait) << c.speed << " m/s, " << c.angle << " deg";
+    EXPECT_EQ(d, c.dir) << c.speed << " m/s, " << c.angle << " deg";
+  }
+}
+
+// Spans are in seconds of the source take: at 60 Hz, [0.5 s, 1.0 s) is frames
+// [30, 60) of both the original and the mirrored range; '-' keeps the inferred label.
+TEST(ImportLabels, LabelFileOverridesSpans) {
+  const std::string csv = temp_path("labels.csv");
+  write_text(csv,
+             "take,start_s,end_s,gait,direction\n"
+             "# a comment line\n"
+             "neutral_01_000, 0.5, 1.0, run, backward\r\n"
+             "neutral_01_000,1.5,2.0,-,sideways\n");
+  const SkeletonProfile profile = SkeletonProfile::load("cmu");
+  ImportOptions plain = xia_options();
+  ImportOptions labelled = plain;
+  labelled.label_file = csv;
+  const std::vector<std::string> paths = {xia_path("neutral_01_000")};
+  const MotionDatabase a = import_bvh(paths, profile, plain);
+  const MotionDatabase b = import_bvh(paths, profile, labelled);
+  ASSERT_EQ(a.num_frames, b.num_frames);
+  ASSERT_EQ(b.ranges.size(), 2u);
+  for (const ClipRange& r : b.ranges) {
+    SCOPED_TRACE(r.mirrored ? "mirrored" : "original");
+    for (int k = 0; k < r.length(); ++k) {
+      const int f = r.start + k;
+      if (k >= 30 && k < 60) {
+        EXPECT_EQ(b.gait_speed[f], GaitSpeed::kRun) << "frame " << k;
+        EXPECT_EQ(b.gait_direction[f], GaitDirection::kBackward) << "frame " << k;
+      } else if (k >= 90 && k < 120) {
+        EXPECT_EQ(b.gait_speed[f], a.gait_speed[f]) << "frame " << k;
+        EXPECT_EQ(b.gait_direction[f], GaitDirection::kSideways) << "frame " << k;
+      } else {
+        EXPECT_EQ(b.gait_speed[f], a.gait_speed[f]) << "frame " << k;
+        EXPECT_EQ(b.gait_direction[f], a.gait_direction[f]) << "frame " << k;
+      }
+    }
+  }
+  std::filesystem::remove(csv);
+}
+
+TEST(ImportLabels, MalformedLabelFileNamesFileAndLine) {
+  const std::string csv = temp_path("bad_labels.csv");
+  const std::string header = "take,start_s,end_s,gait,direction\n";
+  const std::string good = "neutral_01_000,0.5,1.0,run,forward\n";
+  struct Case {
+    std::string line, phrase;
+  };
+  const Case cases[] = {
+      {"neutral_01_000,abc,1.0,run,forward", "'abc'"},
+      {"neutral_01_000,0.5,1.0,run", "expected 5 columns"},
+      {"neutral_01_000,0.5,1.0,sprint,forward", "'sprint'"},
+      {"neutral_01_000,0.5,1.0,run,upward", "'upward'"},
+      {"neutral_01_000,1.0,0.5,run,forward", "must be after start_s"},
+      {"neutral_01_000,-1.0,0.5,run,forward", "'-1.0'"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.line);
+    write_text(csv, header + good + c.line + "\n");
+    const std::string msg = error_of([&] { read_label_file(csv); });
+    EXPECT_TRUE(has(msg, csv + ":3:")) << msg;
+    EXPECT_TRUE(has(msg, c.phrase)) << msg;
+  }
+  // Through the importer too.
+  write_text(csv, header + "neutral_01_000,0.5,x,run,forward\n");
+  ImportOptions o = xia_options();
+  o.label_file = csv;
+  const std::string msg =
+      error_of([&] { import_bvh({xia_path("neutral_01_000")}, SkeletonProfile::load("cmu"), o); });
+  EXPECT_TRUE(has(msg, csv + ":2:")) << msg;
+  // A span for a take that is not imported.
+  write_text(csv, header + "no_such_take,0.5,1.0,run,forward\n");
+  const std::string msg2 =
+      error_of([&] { import_bvh({xia_path("neutral_01_000")}, SkeletonProfile::load("cmu"), o); });
+  EXPECT_TRUE(has(msg2, "no_such_take")) << msg2;
+  EXPECT_TRUE(has(msg2, csv)) << msg2;
+  std::filesystem::remove(csv);
+}
+
+// ---------------------------------------------------------------------------
+// Resampling.
+
+// One bone moving linearly: p(t) = (1 + 2t, 0.9, -0.5t) metres.
+Vec3 linear_path(double t) { return Vec3(static_cast<float>(1.0 + 2.0 * t), 0.9f, static_cast<float>(-0.5 * t)); }
+
+Clip linear_clip(int frames, float fps) {
+  Clip c;
+  c.name = "linear";
+  c.fps = fps;
+  c.resize(frames, 2);
+  for (int f = 0; f < frames; ++f) {
+    c.pos(f, 0) = linear_path(f / static_cast<double>(fps));
+    c.rot(f, 0) = Quat(Eigen::AngleAxisf(0.3f, Vec3::UnitY()));
+    c.pos(f, 1) = Vec3(0.0f, 0.5f, 0.0f);
+  }
+  return c;
+}
+
+// Catmull-Rom reproduces linear motion exactly wherever its four support
+// frames are real (not clamped copies at the ends) and at every source frame.
+void expect_linear_resample(const Clip& src, const Clip& out, double step) {
+  const int n = src.num_frames;
+  int checked = 0;
+  for (int k = 0; k < out.num_frames; ++k) {
+    const double u = k * step;  // source frame
+    const int i1 = static_cast<int>(std::floor(u));
+    const bool on_frame = std::abs(u - std::round(u)) < 1e-6;
+    if (!on_frame && (i1 < 1 || i1 + 2 > n - 1)) continue;
+    EXPECT_LT((out.pos(k, 0) - linear_path(u / src.fps)).norm(), 1e-5f) << "output frame " << k;
+    EXPECT_LT((out.pos(k, 1) - Vec3(0.0f, 0.5f, 0.0f)).norm(), 1e-6f);
+    EXPECT_LT(out.rot(k, 0).angularDistance(src.rot(0, 0)), 1e-5f);
+    ++checked;
+  }
+  EXPECT_GT(checked, out.num_frames - 4);
+}
+
+TEST(Resample, ThirtyToSixtyKeepsLinearMotion) {
+  const Clip src = linear_clip(31, 30.0f);
+  const Clip out = resample_clip(src, 60.0f, 1.0f, ResampleMethod::kCubic);
+  EXPECT_EQ(out.fps, 60.0f);
+  EXPECT_EQ(out.num_frames, 61);  // (31 - 1) * 2 + 1
+  EXPECT_EQ(out.name, src.name);
+  expect_linear_resample(src, out, 0.5);
+  // Linear interpolation is exact everywhere.
+  const Clip lin = resample_clip(src, 60.0f, 1.0f, ResampleMethod::kLinear);
+  ASSERT_EQ(lin.num_frames, 61);
+  for (int k = 0; k < lin.num_frames; ++k) {
+    EXPECT_LT((lin.pos(k, 0) - linear_path(k / 60.0)).norm(), 1e-5f) << "output frame " << k;
+  }
+}
+
+TEST(Resample, SameRateIsACopy) {
+  const Clip src = linear_clip(31, 30.0f);
+  const Clip out = resample_clip(src, 30.0f, 1.0f, ResampleMethod::kCubic);
+  ASSERT_EQ(out.num_frames, src.num_frames);
+  for (size_t i = 0; i < src.positions.size(); ++i) EXPECT_EQ(out.positions[i], src.positions[i]);
+}
+
+TEST(Resample, TimeScaleShortensTheClip) {
+  const int n = 61;  // 2 s at 30 Hz
+  const Clip src = linear_clip(n, 30.0f);
+  const Clip out = resample_clip(src, 60.0f, 1.1f, ResampleMethod::kCubic);
+  const double step = 30.0 * 1.1 / 60.0;  // source frames per output frame
+  EXPECT_EQ(out.num_frames, static_cast<int>(std::floor((n - 1) / step)) + 1);
+  const double src_s = (n - 1) / 30.0, out_s = (out.num_frames - 1) / 60.0;
+  EXPECT_LE(out_s, src_s / 1.1 + 1e-9);
+  EXPECT_GT(out_s, src_s / 1.1 - 1.0 / 60.0);
+  // Output frame k shows source time k * 1.1 / 60.
+  expect_linear_resample(src, out, step);
+}
+
+TEST(Resample, RejectsNonPositiveRates) {
+  const Clip src = linear_clip(10, 30.0f);
+  EXPECT_THROW(resample_clip(src, 0.0f, 1.0f, ResampleMethod::kCubic), Error);
+  EXPECT_THROW(resample_clip(src, 60.0f, -1.0f, ResampleMethod::kCubic), Error);
+}
+
+// ---------------------------------------------------------------------------
+// Skeleton profiles.
+
+TEST(Profile, EmbeddedProfilesLoad) {
+  const std::vector<std::string> names = SkeletonProfile::embedded_names();
+  EXPECT_NE(std::find(names.begin(), names.end(), "lafan1"), names.end());
+  EXPECT_NE(std::find(names.begin(), names.end(), "cmu"), names.end());
+  const SkeletonProfile cmu = SkeletonProfile::load("cmu");
+  EXPECT_EQ(cmu.name, "cmu");
+  EXPECT_NEAR(cmu.units_to_m, 0.056444f, 1e-7f);
+  EXPECT_EQ(cmu.contact_filter_frames, 6);
+  const SkeletonProfile lafan = SkeletonProfile::load("lafan1");
+  EXPECT_EQ(lafan.root_position, "Spine2");
+  EXPECT_NEAR(lafan.units_to_m, 0.01f, 1e-9f);
+}
+
+TEST(Profile, UnknownNameListsEmbeddedProfiles) {
+  const std::string msg = error_of([] { SkeletonProfile::load("no_such_profile"); });
+  EXPECT_TRUE(has(msg, "no_such_profile")) << msg;
+  EXPECT_TRUE(has(msg, "lafan1")) << msg;
+  EXPECT_TRUE(has(msg, "cmu")) << msg;
+}
+
+TEST(Profile, UnknownKeyInFileNamesKeyAndFile) {
+  const std::string text = read_text(std::string(TRAJAUG_SOURCE_DIR) + "/configs/profiles/cmu.yaml");
+  ASSERT_FALSE(text.empty());
+  const std::string path = temp_path("custom_profile.yaml");
+  // The unmodified copy loads from its path.
+  write_text(path, text);
+  EXPECT_EQ(SkeletonProfile::load(path).source, path);
+  // An unknown top-level key.
+  write_text(path, text + "units_to_mm: 56.4\n");
+  std::string msg = error_of([&] { SkeletonProfile::load(path); });
+  EXPECT_TRUE(has(msg, path)) << msg;
+  EXPECT_TRUE(has(msg, "units_to_mm")) << msg;
+  // An unknown nested key.
+  std::string nested = text;
+  const size_t at = nested.find("  hips: Hips");
+  ASSERT_NE(at, std::string::npos);
+  nested.replace(at, 12, "  hipz: Hips");
+  write_text(path, nested);
+  msg = error_of([&] { SkeletonProfile::load(path); });
+  EXPECT_TRUE(has(msg, path)) << msg;
+  EXPECT_TRUE(has(msg, "hipz")) << msg;
+  std::filesystem::remove(path);
+}
+
+TEST(Profile, MissingJointNamesProfileAndJoint) {
+  const SkeletonProfile lafan = SkeletonProfile::load("lafan1");
+  Skeleton s = bvh_skeleton(read_bvh(xia_path(kXia[0].stem)), 0.01f);
+  const std::string msg = error_of([&] { lafan.apply(s); });
+  EXPECT_TRUE(has(msg, "lafan1")) << msg;
+  EXPECT_TRUE(has(msg, "Spine2")) << msg;
+}
+
+}  // namespace
+}  // namespace trajaug
