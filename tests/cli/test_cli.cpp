@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -8,15 +9,15 @@
 
 namespace {
 
-struct RunResult {
+struct CliRun {
   int code = -1;
   std::string output;
 };
 
 // Runs the trajaug binary with a shell command line, capturing stdout+stderr.
-RunResult run(const std::string& args) {
+CliRun run(const std::string& args) {
   const std::string cmd = std::string(TRAJAUG_BINARY) + " " + args + " 2>&1";
-  RunResult r;
+  CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
   std::array<char, 4096> buf;
@@ -35,10 +36,10 @@ std::string temp_dir(const std::string& name) {
 }
 
 TEST(Cli, VersionAndHelp) {
-  const RunResult v = run("--version");
+  const CliRun v = run("--version");
   EXPECT_EQ(v.code, 0);
   EXPECT_NE(v.output.find("trajaug "), std::string::npos);
-  const RunResult h = run("--help");
+  const CliRun h = run("--help");
   EXPECT_EQ(h.code, 0);
   for (const char* sub : {"synth-capture", "import", "info", "export"}) {
     EXPECT_NE(h.output.find(sub), std::string::npos) << sub;
@@ -51,7 +52,7 @@ TEST(Cli, UnknownConfigKeyNamesKeyAndFile) {
   const std::string dir = temp_dir("cfg");
   const std::string cfg = dir + "/bad.yaml";
   std::ofstream(cfg) << "import:\n  fps: 60\n  mirorr: true\n";
-  const RunResult r = run("--config " + cfg + " info " + cfg);
+  const CliRun r = run("--config " + cfg + " info " + cfg);
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("mirorr"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("bad.yaml"), std::string::npos) << r.output;
@@ -61,10 +62,165 @@ TEST(Cli, OutOfRangeConfigValueIsRefused) {
   const std::string dir = temp_dir("range");
   const std::string cfg = dir + "/range.yaml";
   std::ofstream(cfg) << "import:\n  fps: -5\n";
-  const RunResult r = run("--config " + cfg + " import " + dir + " --profile lafan1 --out " + dir + "/x.tadb");
+  const CliRun r = run("--config " + cfg + " import " + dir + " --profile lafan1 --out " + dir + "/x.tadb");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("import.fps"), std::string::npos) << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir + "/x.tadb"));
+}
+
+}  // namespace
+
+namespace {
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// The procedural capture, imported mirrored: the issue's end-to-end command line.
+TEST(CliPipeline, SynthImportInfoShowsTheForwardBias) {
+  const std::string dir = temp_dir("pipeline");
+  const CliRun s = run("synth-capture --out " + dir + "/cap --seed 2 --minutes 2");
+  ASSERT_EQ(s.code, 0) << s.output;
+  for (const char* take : {"walk1_subject5", "run1_subject5", "pushAndStumble1_subject5"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir + "/cap/" + take + ".bvh")) << take;
+    EXPECT_TRUE(std::filesystem::exists(dir + "/cap/" + take + ".contacts.csv")) << take;
+  }
+  const CliRun i = run("import " + dir + "/cap --profile lafan1 --mirror --out " + dir + "/s.tadb");
+  ASSERT_EQ(i.code, 0) << i.output;
+  const CliRun info = run("info " + dir + "/s.tadb");
+  ASSERT_EQ(info.code, 0) << info.output;
+  EXPECT_NE(info.output.find("3 original, 3 mirrored"), std::string::npos) << info.output;
+  // "  forward     N  P% ###": the forward share must dominate.
+  const auto pos = info.output.find("  forward");
+  ASSERT_NE(pos, std::string::npos) << info.output;
+  const std::string row = info.output.substr(pos, info.output.find('\n', pos) - pos);
+  const double pct = std::stod(row.substr(row.find('%') - 5, 5));
+  EXPECT_GT(pct, 80.0) << row;
+  EXPECT_LT(pct, 90.0) << row;
+
+  // Same seed, same bytes.
+  const CliRun s2 = run("--threads 1 synth-capture --out " + dir + "/cap2 --seed 2 --minutes 2");
+  ASSERT_EQ(s2.code, 0);
+  EXPECT_EQ(read_all(dir + "/cap/walk1_subject5.bvh"), read_all(dir + "/cap2/walk1_subject5.bvh"));
+  const CliRun i2 = run("--threads 1 import " + dir + "/cap2 --profile lafan1 --mirror --out " + dir + "/s2.tadb");
+  ASSERT_EQ(i2.code, 0);
+  EXPECT_EQ(read_all(dir + "/s.tadb"), read_all(dir + "/s2.tadb"));
+
+  // Exports: Holden database.bin and one BVH per range, which info can read.
+  const CliRun h = run("export " + dir + "/s.tadb --holden " + dir + "/database.bin");
+  ASSERT_EQ(h.code, 0) << h.output;
+  EXPECT_GT(std::filesystem::file_size(dir + "/database.bin"), 1000u);
+  const CliRun b = run("export " + dir + "/s.tadb --bvh " + dir + "/bvh");
+  ASSERT_EQ(b.code, 0) << b.output;
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/bvh")) files += e.path().extension() == ".bvh";
+  EXPECT_EQ(files, 6);
+  const CliRun bi = run("info " + dir + "/cap/run1_subject5.bvh");
+  EXPECT_EQ(bi.code, 0);
+  EXPECT_NE(bi.output.find("labels with profile 'lafan1'"), std::string::npos) << bi.output;
+}
+
+struct BadBvh {
+  const char* name;
+  std::string text;
+  int line;
+  const char* phrase;
+};
+
+std::string good_bvh() {
+  return "HIERARCHY\n"                                                                  // 1
+         "ROOT Hips\n"                                                                  // 2
+         "{\n"                                                                          // 3
+         "  OFFSET 0 0 0\n"                                                             // 4
+         "  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"   // 5
+         "  JOINT Leg\n"                                                                // 6
+         "  {\n"                                                                        // 7
+         "    OFFSET 0 -40 0\n"                                                         // 8
+         "    CHANNELS 3 Zrotation Yrotation Xrotation\n"                               // 9
+         "    End Site\n"                                                               // 10
+         "    {\n"                                                                      // 11
+         "      OFFSET 0 -40 0\n"                                                       // 12
+         "    }\n"                                                                      // 13
+         "  }\n"                                                                        // 14
+         "}\n"                                                                          // 15
+         "MOTION\n"                                                                     // 16
+         "Frames: 2\n"                                                                  // 17
+         "Frame Time: 0.033333\n"                                                       // 18
+         "0 90 0 0 0 0 0 0 0\n"                                                         // 19
+         "1 90 0 0 0 0 0 0 0\n";                                                        // 20
+}
+
+std::string replace(std::string s, const std::string& from, const std::string& to) {
+  const auto p = s.find(from);
+  if (p != std::string::npos) s.replace(p, from.size(), to);
+  return s;
+}
+
+// Each malformed input of the issue's list: one line naming file and line, exit
+// code 1, and no output file.
+TEST(CliErrors, MalformedBvhGivesOneLineErrorAndNoOutput) {
+  const std::string g = good_bvh();
+  const std::vector<BadBvh> cases = {
+      {"empty", "", 1, "empty file"},
+      {"no_hierarchy", replace(g, "HIERARCHY\n", "HIERARCH\n"), 1, "HIERARCHY"},
+      {"no_motion", replace(g, "MOTION\n", "MOTON\n"), 16, "MOTION"},
+      {"unbalanced", replace(g, "  }\n}\nMOTION", "  }\nMOTION"), 15, "unbalanced"},
+      {"bad_channel", replace(g, "CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation"), 9, "unknown channel"},
+      {"duplicate_joint", replace(g, "JOINT Leg", "JOINT Hips"), 6, "duplicate joint"},
+      {"bad_frames", replace(g, "Frames: 2", "Frames: two"), 17, "Frames:"},
+      {"missing_frames", replace(g, "Frames: 2\n", ""), 17, "Frames:"},
+      {"zero_frame_time", replace(g, "Frame Time: 0.033333", "Frame Time: 0"), 18, "positive"},
+      {"negative_frame_time", replace(g, "Frame Time: 0.033333", "Frame Time: -0.03"), 18, "positive"},
+      {"missing_frame_time", replace(g, "Frame Time: 0.033333", "Frame Time:"), 18, "no value"},
+      {"too_few", replace(g, "1 90 0 0 0 0 0 0 0\n", "1 90 0 0 0 0 0 0\n"), 20, "too few"},
+      {"too_many", replace(g, "1 90 0 0 0 0 0 0 0\n", "1 90 0 0 0 0 0 0 0 0\n"), 20, "too many"},
+      {"fewer_lines", replace(g, "Frames: 2", "Frames: 3"), 17, "fewer frame lines"},
+      {"more_lines", g + "2 90 0 0 0 0 0 0 0\n", 21, "more frame lines"},
+      {"non_numeric", replace(g, "1 90 0 0", "1 9x0 0 0"), 20, "expected a number"},
+      {"nan", replace(g, "1 90 0 0", "1 nan 0 0"), 20, "not finite"},
+      {"inf", replace(g, "1 90 0 0", "1 inf 0 0"), 20, "not finite"},
+  };
+  const std::string dir = temp_dir("bad");
+  for (const BadBvh& c : cases) {
+    const std::string file = dir + "/" + c.name + ".bvh";
+    std::ofstream(file, std::ios::binary) << c.text;
+    const std::string out = dir + "/" + c.name + ".tadb";
+    const CliRun r = run("import " + file + " --profile lafan1 --out " + out);
+    EXPECT_EQ(r.code, 1) << c.name << ": " << r.output;
+    const std::string where = file + ":" + std::to_string(c.line) + ":";
+    EXPECT_NE(r.output.find(where), std::string::npos) << c.name << ": " << r.output;
+    EXPECT_NE(r.output.find(c.phrase), std::string::npos) << c.name << ": " << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << c.name << ": " << r.output;
+    EXPECT_FALSE(std::filesystem::exists(out)) << c.name;
+    const CliRun i = run("info " + file);
+    EXPECT_EQ(i.code, 1) << c.name;
+  }
+}
+
+TEST(CliErrors, CorruptDatabaseIsRefusedByInfoAndExport) {
+  const std::string dir = temp_dir("corrupt");
+  ASSERT_EQ(run("synth-capture --out " + dir + "/cap --minutes 0.5 --seed 5").code, 0);
+  ASSERT_EQ(run("import " + dir + "/cap --profile lafan1 --out " + dir + "/s.tadb").code, 0);
+  std::string bytes = read_all(dir + "/s.tadb");
+  bytes[bytes.size() / 2] ^= 0x40;
+  std::ofstream(dir + "/bad.tadb", std::ios::binary) << bytes;
+  const CliRun i = run("info " + dir + "/bad.tadb");
+  EXPECT_EQ(i.code, 1);
+  EXPECT_NE(i.output.find("bad.tadb"), std::string::npos) << i.output;
+  EXPECT_NE(i.output.find("CRC"), std::string::npos) << i.output;
+  const CliRun e = run("export " + dir + "/bad.tadb --holden " + dir + "/out.bin");
+  EXPECT_EQ(e.code, 1);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out.bin"));
+}
+
+TEST(CliErrors, ImportOfAnUnknownProfileNamesTheChoices) {
+  const std::string dir = temp_dir("profile");
+  std::ofstream(dir + "/a.bvh") << good_bvh();
+  const CliRun r = run("import " + dir + "/a.bvh --profile nosuch --out " + dir + "/a.tadb");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("lafan1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("cmu"), std::string::npos) << r.output;
 }
 
 }  // namespace
