@@ -86,6 +86,11 @@ int run_cli(int argc, char** argv) {
   imp->add_option("--fps", imp_fps, "database rate (default 60)")->check(CLI::Range(10.0, 1000.0));
   imp->add_option("--labels", imp_labels, "gait label CSV (take,start_s,end_s,gait,direction)")->check(CLI::ExistingFile);
   imp->add_option("--out", imp_out, "output .tadb")->required();
+  bool imp_holden = false;
+  std::string imp_names;
+  imp->add_flag("--holden", imp_holden, "PATHS is one Holden database.bin (Motion-Matching layout)");
+  imp->add_option("--names-from", imp_names, "with --holden: a BVH whose joints name the bones after 'Simulation' "
+                  "(default for --profile lafan1: the LaFAN1 joints)")->check(CLI::ExistingFile);
 
   // info
   auto* info = app.add_subcommand("info", "summarise a BVH file or a .tadb database");
@@ -104,7 +109,8 @@ int run_cli(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    const int code = app.exit(e);  // prints help, version or the usage error
+    return code == 0 ? 0 : 2;
   }
 
   spdlog::set_pattern("%^[%l]%$ %v");
@@ -133,7 +139,21 @@ int run_cli(int argc, char** argv) {
       opt.threads = threads;
       ensure_parent_dir(imp_out);
       const SkeletonProfile profile = SkeletonProfile::load(imp_profile);
-      const MotionDatabase db = import_bvh(imp_paths, profile, opt);
+      MotionDatabase db;
+      if (imp_holden) {
+        if (imp_paths.size() != 1) fail("import --holden: expected one database.bin, found {} paths", imp_paths.size());
+        std::vector<std::string> names = {"Simulation"};
+        if (!imp_names.empty()) {
+          for (const BvhJoint& j : read_bvh(imp_names).joints) names.push_back(j.name);
+        } else if (profile.name == "lafan1") {
+          for (const std::string& n : lafan1_skeleton().names) names.push_back(n);
+        } else {
+          fail("import --holden: give --names-from FILE.bvh to name the bones of profile '{}'", profile.name);
+        }
+        db = load_holden_database(imp_paths[0], names, &profile, opt.fps);
+      } else {
+        db = import_bvh(imp_paths, profile, opt);
+      }
       save_tadb(imp_out, db);
       spdlog::info("import: wrote {} ({} frames, {} ranges)", imp_out, db.num_frames, db.ranges.size());
     } else if (*info) {

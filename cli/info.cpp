@@ -69,9 +69,13 @@ std::string describe_bvh_file(const std::string& path, const std::string& profil
       continue;
     }
     const Clip clip = bvh_to_clip(bvh, profile.units_to_m, path);
-    const MotionDatabase db = build_clip_database(skeleton, profile, clip, ImportOptions{}, {});
-    out += fmt::format("labels with profile '{}' at {:g} Hz:\n", profile.name, db.fps);
-    out += describe_database(db);
+    try {
+      const MotionDatabase db = build_clip_database(skeleton, profile, clip, ImportOptions{}, {});
+      out += fmt::format("labels with profile '{}' at {:g} Hz:\n", profile.name, db.fps);
+      out += describe_database(db);
+    } catch (const Error& e) {  // e.g. a clip too short to label: the summary above still holds
+      out += fmt::format("(no labels with profile '{}': {})\n", profile.name, e.what());
+    }
     return out;
   }
   out += "(no embedded profile fits this skeleton; pass --profile for gait histograms)\n";

@@ -122,7 +122,6 @@ class Cursor {
 
   int line() const { return line_; }
   size_t pos() const { return pos_; }
-  void set_pos(size_t p) { pos_ = p; }
   std::string_view text() const { return text_; }
   const std::string& source() const { return source_; }
 
@@ -354,6 +353,10 @@ BvhFile parse_bvh(std::string_view text, const std::string& source) {
   if (c.skip_blank_in_line()) c.error("'Frame Time:' has no value; expected seconds per frame");
   bvh.frame_time_s = c.number("'Frame Time:'");
   if (!(bvh.frame_time_s > 0.0)) c.error("'Frame Time:' must be positive, found {}", bvh.frame_time_s);
+  if (bvh.frame_time_s < kBvhMinFrameTime || bvh.frame_time_s > kBvhMaxFrameTime) {
+    c.error("'Frame Time:' {} s is outside the supported [{}, {}] s per frame", bvh.frame_time_s, kBvhMinFrameTime,
+            kBvhMaxFrameTime);
+  }
   parse_frames(c, bvh, frames_line);
   return bvh;
 }

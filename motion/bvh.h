@@ -42,13 +42,15 @@ constexpr int kBvhMaxJoints = 4096;
 constexpr int kBvhMaxDepth = 256;
 constexpr int64_t kBvhMaxFrames = 50'000'000;
 constexpr int64_t kBvhMaxFileBytes = int64_t{4} << 30;
+constexpr double kBvhMinFrameTime = 1e-4;  // 10 kHz
+constexpr double kBvhMaxFrameTime = 1.0;   // 1 Hz
 
 BvhFile parse_bvh(std::string_view text, const std::string& source);
 BvhFile read_bvh(const std::string& path);
 
 // Text of a BVH file; numbers with 6 decimals (positions) and 6 (angles).
 std::string format_bvh(const BvhFile& bvh);
-// Atomic: writes PATH.tmp then renames.
+// Atomic: writes PATH.tmp.PID then renames.
 void write_bvh(const std::string& path, const BvhFile& bvh);
 
 // Skeleton (names, parents, offsets in metres) of a parsed file; roles and the

@@ -31,6 +31,12 @@ Clip resample_clip(const Clip& clip, float target_fps, float time_scale, Resampl
     fail("resample '{}': target rate {} and time scale {} must be positive", clip.name, target_fps, time_scale);
   }
   const double step = static_cast<double>(clip.fps) * time_scale / target_fps;  // source frames per output frame
+  const double out_frames = (clip.num_frames - 1) / step + 1.0;
+  if (!std::isfinite(step) || !(step > 0.0) || !(out_frames < 5.0e7)) {
+    fail("resample '{}': {} frames at {} Hz to {} Hz (time scale {}) would give {} frames; expected a rate ratio "
+         "that keeps the clip under 50 million frames", clip.name, clip.num_frames, clip.fps, target_fps, time_scale,
+         out_frames);
+  }
   if (std::abs(step - 1.0) < 1e-9) {
     Clip out = clip;
     out.fps = target_fps;

@@ -50,8 +50,8 @@ void MotionDatabase::validate() const {
   if (contacts.size() != static_cast<size_t>(num_frames) * contact_bones.size()) {
     fail("database: contact array holds {} values, expected {}", contacts.size(), num_frames * contact_bones.size());
   }
-  for (int b : contact_bones) {
-    if (b < 0 || b >= num_bones) fail("database: contact bone index {} out of range", b);
+  if (contact_bones != skeleton.detect_contact_joints()) {
+    fail("database: contact bones do not match the skeleton's detect contact joints");
   }
   if (gait_speed.size() != static_cast<size_t>(num_frames) || gait_direction.size() != static_cast<size_t>(num_frames)) {
     fail("database: gait labels do not cover the {} frames", num_frames);

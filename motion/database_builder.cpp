@@ -1,6 +1,7 @@
 #include "motion/database_builder.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -29,14 +30,11 @@ std::vector<std::string> split_csv_line(const std::string& line) {
 }
 
 double parse_seconds(const std::string& s, const std::string& where) {
-  size_t used = 0;
   double v = 0.0;
-  try {
-    v = std::stod(s, &used);
-  } catch (...) {
-    used = 0;
+  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);  // locale-independent
+  if (s.empty() || ec != std::errc() || p != s.data() + s.size() || !std::isfinite(v) || v < 0.0) {
+    fail("{}: expected seconds >= 0, found '{}'", where, s);
   }
-  if (used != s.size() || s.empty() || !std::isfinite(v) || v < 0.0) fail("{}: expected seconds >= 0, found '{}'", where, s);
   return v;
 }
 
@@ -264,6 +262,8 @@ MotionDatabase build_clip_database(const Skeleton& skel, const SkeletonProfile& 
     for (int f = a; f < b; ++f) {
       if (s.has_speed) db.gait_speed[f] = s.speed;
       if (s.has_direction) db.gait_direction[f] = s.direction;
+      // Idle frames have no direction (database.h): an override cannot give one.
+      if (db.gait_speed[f] == GaitSpeed::kIdle) db.gait_direction[f] = GaitDirection::kForward;
     }
   }
   db.ranges.push_back({0, n, clip.name, clip.mirrored});
@@ -293,6 +293,8 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
       }
     } catch (const Error& e) {
       errors[i] = e.what();
+    } catch (const std::exception& e) {  // e.g. bad_alloc: report it, never terminate a worker
+      errors[i] = fmt::format("clip '{}': {}", clips[i / variants].name, e.what());
     }
   };
   const int threads = std::clamp(options.threads, 1, std::max(1, jobs));

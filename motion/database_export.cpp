@@ -5,6 +5,7 @@
 
 #include "motion/bvh.h"
 #include "motion/error.h"
+#include "motion/file_io.h"
 
 namespace trajaug {
 
@@ -94,15 +95,11 @@ std::vector<std::string> export_database_bvh(const MotionDatabase& db, const std
   }
   db.validate();
   const Skeleton skeleton = capture_skeleton(db);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir)) fail("{}: cannot create the output directory: {}", dir, ec.message());
+  StagedDirectory staged(dir);  // every range appears, or none
   const EulerOrder order = EulerOrder::parse("ZYX");
-  std::vector<std::string> paths;
   for (size_t r = 0; r < db.ranges.size(); ++r) {
     const ClipRange& cr = db.ranges[r];
     const std::string name = file_safe(cr.source) + (cr.mirrored ? "_mirror" : "") + "_r" + std::to_string(r) + ".bvh";
-    const std::string path = (std::filesystem::path(dir) / name).string();
     const Clip clip = range_clip(db, static_cast<int>(r));
     // BVH carries translations only on the root; every other joint's comes from
     // its OFFSET. A mirrored range has the other side's bone lengths (mirroring
@@ -113,10 +110,9 @@ std::vector<std::string> export_database_bvh(const MotionDatabase& db, const std
     for (int j = 0; j < clip.num_bones; ++j) {
       if (range_skeleton.parents[j] >= 0 && clip.num_frames > 0) range_skeleton.offsets[j] = clip.pos(0, j);
     }
-    write_bvh(path, clip_to_bvh(range_skeleton, clip, units_to_m, order));
-    paths.push_back(path);
+    write_bvh(staged.path(name), clip_to_bvh(range_skeleton, clip, units_to_m, order));
   }
-  return paths;
+  return staged.commit();
 }
 
 }  // namespace trajaug

@@ -57,6 +57,38 @@ void write_file_atomic(const std::string& path, const void* data, size_t size) {
   }
 }
 
+StagedDirectory::StagedDirectory(std::string dir) : dir_(std::move(dir)) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir_, ec);
+  if (ec) fail("{}: cannot create the output directory: {}", dir_, ec.message());
+  staging_ = dir_ + "/.staging." + std::to_string(::getpid());
+  std::filesystem::remove_all(staging_, ec);
+  std::filesystem::create_directories(staging_, ec);
+  if (ec) fail("{}: cannot create a staging directory: {}", staging_, ec.message());
+}
+
+StagedDirectory::~StagedDirectory() {
+  std::error_code ec;
+  std::filesystem::remove_all(staging_, ec);
+}
+
+std::string StagedDirectory::path(const std::string& name) {
+  names_.push_back(name);
+  return staging_ + "/" + name;
+}
+
+std::vector<std::string> StagedDirectory::commit() {
+  std::vector<std::string> out;
+  for (const std::string& n : names_) {
+    const std::string to = dir_ + "/" + n;
+    if (std::rename((staging_ + "/" + n).c_str(), to.c_str()) != 0) {
+      fail("{}: cannot move the staged file into place: {}", to, std::strerror(errno));
+    }
+    out.push_back(to);
+  }
+  return out;
+}
+
 uint32_t crc32(const void* data, size_t size, uint32_t crc) {
   static const std::array<uint32_t, 256> kTable = [] {
     std::array<uint32_t, 256> t{};

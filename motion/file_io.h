@@ -19,6 +19,25 @@ void write_file_atomic(const std::string& path, const void* data, size_t size);
 
 uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
 
+// A set of files that appear in `dir` together or not at all: each is written
+// under DIR/.staging.PID/ and commit() renames them all into DIR. Destroyed
+// without commit (an error part-way), it removes what it staged.
+class StagedDirectory {
+ public:
+  explicit StagedDirectory(std::string dir);  // creates DIR if missing; throws Error
+  ~StagedDirectory();
+  StagedDirectory(const StagedDirectory&) = delete;
+  StagedDirectory& operator=(const StagedDirectory&) = delete;
+  // Where to write the file `name` (a plain file name).
+  std::string path(const std::string& name);
+  // Moves every staged file into DIR; returns their final paths.
+  std::vector<std::string> commit();
+
+ private:
+  std::string dir_, staging_;
+  std::vector<std::string> names_;
+};
+
 class BinaryWriter {
  public:
   template <typename T>

@@ -1,5 +1,6 @@
 #include "motion/skeleton.h"
 
+#include <cmath>
 #include <set>
 
 #include "motion/error.h"
@@ -44,7 +45,26 @@ void Skeleton::validate() const {
   check_role(roles.hips, "hips");
   check_role(roles.root_position, "root_position");
   check_role(roles.root_direction, "root_direction");
-  for (const auto& c : roles.contacts) check_role(c.joint, "contact");
+  check_role(roles.left_foot, "left_foot");
+  check_role(roles.right_foot, "right_foot");
+  check_role(roles.left_toe, "left_toe");
+  check_role(roles.right_toe, "right_toe");
+  if (!roles.root_direction_axis.allFinite() || roles.root_direction_axis.norm() < 1e-6f) {
+    fail("skeleton: root direction axis must be a finite non-zero vector");
+  }
+  for (const auto& c : roles.contacts) {
+    check_role(c.joint, "contact");
+    if (c.joint < 0) fail("skeleton: a contact joint has no joint");
+    if (!std::isfinite(c.height_threshold_m) || c.height_threshold_m < 0.0f) {
+      fail("skeleton: contact joint '{}' has height threshold {}, expected a finite value >= 0", names[c.joint],
+           c.height_threshold_m);
+    }
+  }
+  const Vec3& flip = mirror_local_flip;
+  for (int a = 0; a < 3; ++a) {
+    if (flip[a] != 1.0f && flip[a] != -1.0f) fail("skeleton: mirror local flip entries must be 1 or -1");
+  }
+  if (flip.x() * flip.y() * flip.z() != 1.0f) fail("skeleton: mirror local flip must be a rotation (even number of -1)");
   if (!mirror.empty()) {
     if (mirror.size() != n) fail("skeleton: mirror map has {} entries for {} joints", mirror.size(), n);
     for (size_t j = 0; j < n; ++j) {

@@ -35,7 +35,7 @@ struct Skeleton {
 
   SkeletonRoles roles;              // indices into names; -1 where unknown
   std::vector<int> mirror;          // mirror[j] = joint on the other side (j itself on the midline)
-  Vec3 mirror_local_flip = Vec3::Ones();  // diagonal C of the local-frame correction, see mirror.h
+  Vec3 mirror_local_flip = Vec3::Ones();  // diagonal C of the local-frame correction, see mirror_clip in clip_ops.h
 
   int num_bones() const { return static_cast<int>(names.size()); }
   // Index of a joint by exact name, -1 if absent.

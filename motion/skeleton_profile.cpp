@@ -113,7 +113,7 @@ namespace {
 // The local-frame correction C (a diagonal sign matrix with det +1) that makes a
 // mirrored pose consistent with the skeleton's offsets: C * o_k = M * o_mirror(k)
 // for every joint k, M the reflection of X. Fitted by least squares over the
-// four candidates; mirror.h explains where it enters.
+// four candidates; mirror_clip (clip_ops.h) explains where it enters.
 Vec3 fit_local_flip(const Skeleton& s, const std::string& profile) {
   const Vec3 candidates[4] = {Vec3(1, 1, 1), Vec3(-1, 1, -1), Vec3(-1, -1, 1), Vec3(1, -1, -1)};
   const Vec3 reflect(-1, 1, 1);

@@ -45,8 +45,9 @@ YamlMap::YamlMap(YAML::Node node, std::string source, std::string path)
 std::string YamlMap::where(const std::string& key) const {
   const std::string full = join_path(path_, key);
   YAML::Node n = node_[key];
-  const int line = n.IsDefined() ? n.Mark().line + 1 : node_.Mark().line + 1;
-  return fmt::format("{}: key '{}' (line {})", source_, full, line);
+  const YAML::Mark mark = n.IsDefined() ? n.Mark() : node_.Mark();
+  if (mark.line < 0) return fmt::format("{}: key '{}'", source_, full);  // a section absent from the file
+  return fmt::format("{}: key '{}' (line {})", source_, full, mark.line + 1);
 }
 
 bool YamlMap::has(const std::string& key) const { return node_[key].IsDefined() && !node_[key].IsNull(); }
@@ -54,8 +55,18 @@ bool YamlMap::has(const std::string& key) const { return node_[key].IsDefined() 
 YAML::Node YamlMap::get(const std::string& key) const { return node_[key]; }
 
 void YamlMap::expect_keys(std::initializer_list<const char*> allowed) const {
+  std::vector<std::pair<std::string, int>> seen;
   for (auto it = node_.begin(); it != node_.end(); ++it) {
-    const std::string key = it->first.as<std::string>();
+    if (!it->first.IsScalar()) {
+      fail("{}: line {}: a key of '{}' is not a plain name", source_, it->first.Mark().line + 1,
+           path_.empty() ? "(top level)" : path_);
+    }
+    const std::string key = it->first.Scalar();
+    const int line = it->first.Mark().line + 1;
+    for (const auto& [k, l] : seen) {
+      if (k == key) fail("{}: line {}: key '{}' repeats (first on line {})", source_, line, join_path(path_, key), l);
+    }
+    seen.emplace_back(key, line);
     bool ok = false;
     for (const char* a : allowed) ok = ok || key == a;
     if (!ok) {
@@ -89,6 +100,7 @@ std::vector<YamlMap> YamlMap::maps(const std::string& key) const {
 double YamlMap::to_number(const YAML::Node& n, const std::string& key) const {
   if (!n.IsScalar()) fail("{}: expected a number", where(key));
   const std::string s = n.Scalar();
+  if (n.Tag() == "!") fail("{}: expected a number, found the quoted string \"{}\"", where(key), s);
   double v = 0.0;
   const char* end = s.data() + s.size();
   auto [ptr, ec] = std::from_chars(s.data(), end, v);
@@ -111,16 +123,24 @@ double YamlMap::required_number(const std::string& key, double lo, double hi) co
 }
 
 int YamlMap::integer(const std::string& key, int fallback, int lo, int hi) const {
+  return static_cast<int>(integer64(key, fallback, lo, hi));
+}
+
+int64_t YamlMap::integer64(const std::string& key, int64_t fallback, int64_t lo, int64_t hi) const {
   if (!has(key)) return fallback;
-  const double v = to_number(get(key), key);
-  if (v != std::floor(v)) fail("{}: expected an integer, found {}", where(key), v);
+  const YAML::Node n = get(key);
+  if (!n.IsScalar() || n.Tag() == "!") fail("{}: expected an integer", where(key));
+  const std::string s = n.Scalar();
+  int64_t v = 0;
+  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (s.empty() || ec != std::errc() || p != s.data() + s.size()) fail("{}: expected an integer, found '{}'", where(key), s);
   if (v < lo || v > hi) fail("{}: value {} is out of range [{}, {}]", where(key), v, lo, hi);
-  return static_cast<int>(v);
+  return v;
 }
 
 bool YamlMap::boolean(const std::string& key, bool fallback) const {
   if (!has(key)) return fallback;
-  const std::string s = get(key).IsScalar() ? get(key).Scalar() : "";
+  const std::string s = get(key).IsScalar() && get(key).Tag() != "!" ? get(key).Scalar() : "";
   if (s == "true") return true;
   if (s == "false") return false;
   fail("{}: expected true or false, found '{}'", where(key), s);

@@ -3,6 +3,7 @@
 // file, the key path and the line in its error; unknown keys are errors
 // (`expect_keys`), numbers are range-checked, so a typo never passes silently.
 
+#include <cstdint>
 #include <initializer_list>
 #include <string>
 #include <vector>
@@ -21,7 +22,7 @@ class YamlMap {
   YamlMap(YAML::Node node, std::string source, std::string path);
 
   bool has(const std::string& key) const;
-  // Throws if a key is not in `allowed`.
+  // Throws if a key is not in `allowed`, is repeated, or is not a plain string.
   void expect_keys(std::initializer_list<const char*> allowed) const;
 
   YamlMap map(const std::string& key) const;  // the key must hold a mapping
@@ -29,6 +30,7 @@ class YamlMap {
   double number(const std::string& key, double fallback, double lo, double hi) const;
   double required_number(const std::string& key, double lo, double hi) const;
   int integer(const std::string& key, int fallback, int lo, int hi) const;
+  int64_t integer64(const std::string& key, int64_t fallback, int64_t lo, int64_t hi) const;
   bool boolean(const std::string& key, bool fallback) const;
   std::string string(const std::string& key, const std::string& fallback) const;
   std::string required_string(const std::string& key) const;

@@ -20,7 +20,7 @@ using synth::Random;
 SynthOptions SynthOptions::from_yaml(const YamlMap& m, SynthOptions d) {
   m.expect_keys({"seed", "minutes", "forward_fraction", "sideways_fraction", "backward_fraction", "idle_fraction",
                  "standing_take_s", "run_share"});
-  d.seed = static_cast<uint64_t>(m.number("seed", static_cast<double>(d.seed), 0.0, 9.0e15));
+  d.seed = static_cast<uint64_t>(m.integer64("seed", static_cast<int64_t>(d.seed), 0, int64_t{1} << 53));
   d.minutes = m.number("minutes", d.minutes, 0.2, 600.0);
   d.forward_fraction = m.number("forward_fraction", d.forward_fraction, 0.0, 1.0);
   d.sideways_fraction = m.number("sideways_fraction", d.sideways_fraction, 0.0, 1.0);
@@ -165,20 +165,19 @@ SynthCapture generate_capture(const SynthOptions& o) {
 }
 
 void write_capture(const SynthCapture& cap, const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) fail("{}: cannot create the output directory: {}", dir, ec.message());
+  StagedDirectory staged(dir);  // all takes appear together or none does
   for (const SynthTake& take : cap.takes) {
     const BvhFile bvh = clip_to_bvh(cap.skeleton, take.clip, 0.01f, EulerOrder::parse("ZYX"));
-    write_bvh(dir + "/" + take.clip.name + ".bvh", bvh);
+    write_bvh(staged.path(take.clip.name + ".bvh"), bvh);
     std::string csv = "frame,left_toe_contact,right_toe_contact,gait,direction,step_hz\n";
     for (int f = 0; f < take.clip.num_frames; ++f) {
       csv += fmt::format("{},{},{},{},{},{:.4f}\n", f, take.toe_contact[2 * f], take.toe_contact[2 * f + 1],
                          gait_speed_name(take.gait_speed[f]), gait_direction_name(take.gait_direction[f]),
                          take.step_hz[f]);
     }
-    write_file_atomic(dir + "/" + take.clip.name + ".contacts.csv", csv.data(), csv.size());
+    write_file_atomic(staged.path(take.clip.name + ".contacts.csv"), csv.data(), csv.size());
   }
+  staged.commit();
 }
 
 }  // namespace trajaug

@@ -224,3 +224,40 @@ TEST(CliErrors, ImportOfAnUnknownProfileNamesTheChoices) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliErrors, UsageErrorsExitWithTwo) {
+  EXPECT_EQ(run("import").code, 2);
+  EXPECT_EQ(run("--threads -3 info x").code, 2);
+  EXPECT_EQ(run("nosuchcommand").code, 2);
+}
+
+TEST(CliPipeline, HoldenDatabaseImportsBack) {
+  const std::string dir = temp_dir("holden");
+  ASSERT_EQ(run("synth-capture --out " + dir + "/cap --minutes 0.5 --seed 9").code, 0);
+  ASSERT_EQ(run("import " + dir + "/cap --profile lafan1 --out " + dir + "/a.tadb").code, 0);
+  ASSERT_EQ(run("export " + dir + "/a.tadb --holden " + dir + "/database.bin").code, 0);
+  const CliRun r = run("import " + dir + "/database.bin --holden --profile lafan1 --out " + dir + "/b.tadb");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const CliRun a = run("info " + dir + "/a.tadb"), b = run("info " + dir + "/b.tadb");
+  // Same frames, gait histogram and contacts; ranges lose their names in that format.
+  auto from = [](const std::string& s, const char* key) { return s.substr(s.find(key)); };
+  EXPECT_EQ(from(a.output, "gait (by frames)"), from(b.output, "gait (by frames)"));
+  // Without names for a profile other than lafan1, the import asks for them.
+  const CliRun c = run("import " + dir + "/database.bin --holden --profile cmu --out " + dir + "/c.tadb");
+  EXPECT_EQ(c.code, 1);
+  EXPECT_NE(c.output.find("--names-from"), std::string::npos) << c.output;
+}
+
+TEST(CliPipeline, InfoOnAShortBvhStillSummarises) {
+  const std::string dir = temp_dir("short");
+  std::ofstream(dir + "/short.bvh") << good_bvh();
+  const CliRun r = run("info " + dir + "/short.bvh --profile " + std::string(TRAJAUG_SOURCE_DIR) +
+                       "/tests/data/two_joint_profile.yaml");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 frames"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("no labels"), std::string::npos) << r.output;
+}
+
+}  // namespace

@@ -764,3 +764,26 @@ TEST(BvhParse, JointNamesWithSpacesStayOnTheirLine) {
 
 }  // namespace
 }  // namespace trajaug
+
+namespace trajaug {
+namespace {
+
+TEST(BvhErrors, FrameTimeOutsideTheSupportedRange) {
+  const std::string base =
+      "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+      " End Site\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: FT\n0 0 0 0 0 0\n";
+  for (const char* ft : {"1e-300", "100000", "0.00001"}) {
+    std::string text = base;
+    text.replace(text.find("FT"), 2, ft);
+    try {
+      parse_bvh(text, "ft.bvh");
+      ADD_FAILURE() << ft << " accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("ft.bvh:13:"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("outside the supported"), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace trajaug

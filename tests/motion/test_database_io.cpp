@@ -351,6 +351,7 @@ TEST(HoldenIo, ContactsNeedAProfile) {
   MotionDatabase no_contacts = capture_db();
   no_contacts.contact_bones.clear();
   no_contacts.contacts.clear();
+  no_contacts.skeleton.roles.contacts.clear();  // the database's contacts are its skeleton's detect joints
   save_holden_database(path, no_contacts);
   const MotionDatabase back = load_holden_database(path, {}, nullptr, 30.0f);
   expect_same_motion(no_contacts, back);
@@ -631,6 +632,68 @@ TEST(DatabaseExport, SanitizesSourceNamesAndRefusesBadUnits) {
   EXPECT_EQ(fs::path(paths[0]).filename().string(), ".._escape_me_r0.bvh");
   EXPECT_EQ(dir.entries(), std::vector<std::string>{"out"});
   expect_error([&] { export_database_bvh(db, dir.file("out2"), 0.0f); }, {"out2", "unit"});
+}
+
+}  // namespace
+}  // namespace trajaug
+
+namespace trajaug {
+namespace {
+
+// Byte offset of the seven role indices in a serialized .tadb (docs/FORMATS.md).
+size_t roles_offset(const MotionDatabase& db) {
+  size_t at = 16 + 4 + db.profile.size() + 4 + 4 + 4;
+  for (const auto& n : db.skeleton.names) at += 4 + n.size();
+  return at + 4 * db.skeleton.names.size() + 12 * db.skeleton.names.size();
+}
+
+void rewrite_crc(std::vector<uint8_t>& bytes) {
+  const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
+  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+}
+
+TEST(TadbIo, RefusesOutOfRangeRolesAndNonFiniteSkeletonValuesWithValidCrc) {
+  TempDir dir;
+  const MotionDatabase& db = capture_db();
+  const size_t roles = roles_offset(db);
+  int32_t check;
+  std::vector<uint8_t> good = serialize_tadb(db);
+  std::memcpy(&check, good.data() + roles + 5 * 4, 4);
+  ASSERT_EQ(check, db.skeleton.roles.left_toe);  // the offset arithmetic is right
+  const std::string path = dir.file("roles.tadb");
+  for (int32_t bad : {999, -7}) {
+    std::vector<uint8_t> bytes = good;
+    std::memcpy(bytes.data() + roles + 5 * 4, &bad, 4);
+    rewrite_crc(bytes);
+    write_bytes(path, bytes);
+    expect_error([&] { load_tadb(path); }, {path, "left_toe"}, {"CRC"});
+  }
+  // The root direction axis follows the roles: a NaN there is refused too.
+  std::vector<uint8_t> bytes = good;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(bytes.data() + roles + 7 * 4, &nan, 4);
+  rewrite_crc(bytes);
+  write_bytes(path, bytes);
+  expect_error([&] { load_tadb(path); }, {path, "root direction axis"}, {"CRC"});
+}
+
+TEST(StagedDirectory, FilesAppearOnlyOnCommit) {
+  TempDir dir;
+  const std::string out = dir.file("out");
+  {
+    StagedDirectory staged(out);
+    const std::string a = staged.path("a.txt");
+    write_file_atomic(a, "x", 1);
+    EXPECT_FALSE(std::filesystem::exists(out + "/a.txt"));
+  }  // dropped without commit: nothing under the real names, no staging left
+  EXPECT_TRUE(std::filesystem::is_empty(out));
+  StagedDirectory staged(out);
+  write_file_atomic(staged.path("a.txt"), "x", 1);
+  write_file_atomic(staged.path("b.txt"), "y", 1);
+  const auto paths = staged.commit();
+  EXPECT_EQ(paths.size(), 2u);
+  EXPECT_TRUE(std::filesystem::exists(out + "/a.txt"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/b.txt"));
 }
 
 }  // namespace

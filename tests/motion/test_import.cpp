@@ -539,3 +539,22 @@ TEST(Profile, MissingJointNamesProfileAndJoint) {
 
 }  // namespace
 }  // namespace trajaug
+
+namespace trajaug {
+namespace {
+
+TEST(ImportLabels, IdleSpansKeepNoDirection) {
+  const std::string csv = temp_path("idle_labels.csv");
+  write_text(csv, "take,start_s,end_s,gait,direction\nneutral_01_000,0.5,1.0,idle,sideways\n");
+  ImportOptions opt = xia_options();
+  opt.label_file = csv;
+  const MotionDatabase db = import_bvh({xia_path("neutral_01_000")}, SkeletonProfile::load("cmu"), opt);
+  for (int k = 30; k < 60; ++k) {
+    EXPECT_EQ(db.gait_speed[k], GaitSpeed::kIdle) << k;
+    EXPECT_EQ(db.gait_direction[k], GaitDirection::kForward) << k;  // idle frames have no direction
+  }
+  std::filesystem::remove(csv);
+}
+
+}  // namespace
+}  // namespace trajaug

@@ -1,0 +1,66 @@
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "motion/error.h"
+#include "motion/yaml_config.h"
+
+namespace trajaug {
+namespace {
+
+std::string error_of(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Yaml, UnknownKeyNamesKeyLineAndFile) {
+  const YamlMap m = YamlMap::load_string("a: 1\nbee: 2\n", "c.yaml");
+  const std::string e = error_of([&] { m.expect_keys({"a", "b"}); });
+  EXPECT_NE(e.find("c.yaml: line 2"), std::string::npos) << e;
+  EXPECT_NE(e.find("'bee'"), std::string::npos) << e;
+}
+
+TEST(Yaml, RepeatedKeyIsRefused) {
+  const YamlMap m = YamlMap::load_string("import:\n  fps: 30\n  fps: 120\n", "c.yaml");
+  const std::string e = error_of([&] { m.map("import").expect_keys({"fps"}); });
+  EXPECT_NE(e.find("repeats"), std::string::npos) << e;
+  EXPECT_NE(e.find("import.fps"), std::string::npos) << e;
+}
+
+TEST(Yaml, NonScalarKeyIsAnErrorNotACrash) {
+  const YamlMap m = YamlMap::load_string("import: {[a, b]: 1}\n", "c.yaml");
+  const std::string e = error_of([&] { m.map("import").expect_keys({"fps"}); });
+  EXPECT_NE(e.find("not a plain name"), std::string::npos) << e;
+}
+
+TEST(Yaml, NumbersAreStrict) {
+  const YamlMap m = YamlMap::load_string("q: \"60\"\nx: 6o\nn: .nan\nf: 1.5\nbig: 99\nb: \"true\"\n", "c.yaml");
+  EXPECT_NE(error_of([&] { m.number("q", 0, 0, 100); }).find("quoted"), std::string::npos);
+  EXPECT_NE(error_of([&] { m.number("x", 0, 0, 100); }).find("finite number"), std::string::npos);
+  EXPECT_NE(error_of([&] { m.number("n", 0, 0, 100); }).find("finite number"), std::string::npos);
+  EXPECT_NE(error_of([&] { m.integer("f", 0, 0, 100); }).find("integer"), std::string::npos);
+  EXPECT_NE(error_of([&] { m.integer("big", 0, 0, 10); }).find("out of range"), std::string::npos);
+  EXPECT_NE(error_of([&] { m.boolean("b", false); }).find("true or false"), std::string::npos);
+  EXPECT_EQ(m.integer64("big", 0, 0, 100), 99);
+  EXPECT_DOUBLE_EQ(m.number("f", 0, 0, 100), 1.5);
+  EXPECT_DOUBLE_EQ(m.number("absent", 7.0, 0, 100), 7.0);
+}
+
+TEST(Yaml, MissingKeyOfAnAbsentSectionHasNoBogusLine) {
+  const YamlMap m = YamlMap::load_string("name: x\n", "p.yaml");
+  const std::string e = error_of([&] { m.map("roles").required_string("hips"); });
+  EXPECT_NE(e.find("roles.hips"), std::string::npos) << e;
+  EXPECT_EQ(e.find("line 0"), std::string::npos) << e;
+}
+
+TEST(Yaml, SyntaxErrorNamesFileAndLine) {
+  const std::string e = error_of([] { YamlMap::load_string("a: [1, 2\nb: 3\n", "bad.yaml"); });
+  EXPECT_NE(e.find("bad.yaml: line"), std::string::npos) << e;
+}
+
+}  // namespace
+}  // namespace trajaug
