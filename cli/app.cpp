@@ -15,6 +15,7 @@
 #include "motion/database_export.h"
 #include "motion/error.h"
 #include "motion/holden_io.h"
+#include "motion/progress.h"
 #include "motion/synth/synth_capture.h"
 #include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
@@ -115,6 +116,7 @@ int run_cli(int argc, char** argv) {
 
   spdlog::set_pattern("%^[%l]%$ %v");
   spdlog::set_level(spdlog::level::from_str(g.log_level));
+  Progress::set_enabled(spdlog::get_level() <= spdlog::level::info);
   const auto t0 = std::chrono::steady_clock::now();
   try {
     const YamlMap config = load_config(g.config);

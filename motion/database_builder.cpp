@@ -10,6 +10,7 @@
 #include "motion/bvh.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/progress.h"
 #include "motion/yaml_config.h"
 
 namespace trajaug {
@@ -283,7 +284,12 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
   const int jobs = static_cast<int>(clips.size()) * variants;
   std::vector<MotionDatabase> parts(jobs);
   std::vector<std::string> errors(jobs);
+  Progress progress("import: building clips", jobs, "clips");
   auto work = [&](int i) {
+    struct Tick {
+      Progress& p;
+      ~Tick() { p.add(); }
+    } tick{progress};
     try {
       const Clip& c = clips[i / variants];
       if (i % variants == 0) {
@@ -305,6 +311,7 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
     });
   }
   for (auto& th : pool) th.join();
+  progress.finish();
   for (const auto& e : errors) {
     if (!e.empty()) throw Error(e);
   }
@@ -341,6 +348,7 @@ MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonP
   if (files.empty()) fail("import: no input files");
   Skeleton skeleton;
   std::vector<Clip> clips;
+  Progress progress("import: reading BVH", static_cast<int64_t>(files.size()), "files");
   for (const std::string& f : files) {
     const BvhFile bvh = read_bvh(f);
     Skeleton s = bvh_skeleton(bvh, profile.units_to_m);
@@ -351,7 +359,9 @@ MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonP
       fail("{}: its hierarchy differs from '{}'; all files of one import must share a skeleton", f, files[0]);
     }
     clips.push_back(bvh_to_clip(bvh, profile.units_to_m, std::filesystem::path(f).stem().string()));
+    progress.add();
   }
+  progress.finish();
   return build_database(skeleton, profile, clips, options);
 }
 
