@@ -29,7 +29,9 @@ Progress::Progress(std::string stage, int64_t total, std::string unit, double lo
       start_(std::chrono::steady_clock::now()),
       last_(start_) {}
 
-Progress::~Progress() { finish(); }
+Progress::~Progress() {
+  if (!finished_ && drawn_ && tty_ && g_enabled) std::fputc('\n', stderr);
+}
 
 void Progress::add(int64_t n) {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -51,6 +53,7 @@ void Progress::finish() {
 
 void Progress::report(bool final_line) {
   if (!g_enabled) return;
+  drawn_ = true;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double rate = elapsed > 0.0 ? done_ / elapsed : 0.0;
   const double eta = rate > 0.0 ? (total_ - done_) / rate : -1.0;

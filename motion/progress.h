@@ -14,7 +14,7 @@ namespace trajaug {
 class Progress {
  public:
   Progress(std::string stage, int64_t total, std::string unit, double log_interval_s = 10.0);
-  ~Progress();  // finishes the line if finish() was not called
+  ~Progress();  // abandoned (an error): ends a drawn tty line, reports nothing
   void add(int64_t n = 1);
   void finish();
   // Process-wide switch (tests and --log-level off silence it).
@@ -26,7 +26,7 @@ class Progress {
   std::string stage_, unit_;
   int64_t total_, done_ = 0;
   double interval_s_;
-  bool tty_, finished_ = false;
+  bool tty_, finished_ = false, drawn_ = false;
   std::chrono::steady_clock::time_point start_, last_;
   std::mutex mutex_;
 };
