@@ -8,6 +8,8 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "augment/control_generator.h"
+#include "augment/synthesis.h"
 #include "cli/info.h"
 #include "cli/version.h"
 #include "motion/bvh.h"
@@ -30,14 +32,25 @@ struct Globals {
   std::string config;
 };
 
+// The augment options of a config: `augment:` plus the shared `controls:` and
+// `motion_matching:` sections.
+AugmentOptions augment_options(const YamlMap& m) {
+  AugmentOptions o = AugmentOptions::from_yaml(m.map("augment"), AugmentOptions{});
+  o.controls = ControlOptions::from_yaml(m.map("controls"), o.controls);
+  o.motion_matching = MotionMatchingOptions::from_yaml(m.map("motion_matching"), o.motion_matching);
+  o.validate();
+  return o;
+}
+
 // The top-level sections a config may hold. Every section is validated at
 // load, whichever subcommand runs, so a typo anywhere in the file is reported.
 YamlMap load_config(const std::string& path) {
   if (path.empty()) return YamlMap::load_string("{}", "(no config)");
   YamlMap m = YamlMap::load_file(path);
-  m.expect_keys({"import", "synth"});
+  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment"});
   ImportOptions::from_yaml(m.map("import"), ImportOptions{});
   SynthOptions::from_yaml(m.map("synth"), SynthOptions{});
+  augment_options(m);
   return m;
 }
 
@@ -99,6 +112,19 @@ int run_cli(int argc, char** argv) {
   info->add_option("file", info_path, "BVH or .tadb")->required()->check(CLI::ExistingFile);
   info->add_option("--profile", info_profile, "skeleton profile for a BVH's gait labels (default: the first that fits)");
 
+  // controls
+  auto* ctl = app.add_subcommand("controls", "write a generated control trajectory (paper section 3.2) as CSV");
+  std::string ctl_out, ctl_plots;
+  ctl->add_option("--out", ctl_out, "output CSV (frame, path, stick, magnitude, gait one-hot, facing)")->required();
+  ctl->add_option("--plot-data", ctl_plots, "also write PREFIX.csv, PREFIX.segments.csv, PREFIX.path.csv for scripts/plot_controls.py");
+
+  // augment
+  auto* aug = app.add_subcommand("augment", "synthesize an augmented database by steering motion matching along random controls");
+  std::string aug_source, aug_out, aug_bvh;
+  aug->add_option("--source", aug_source, "source .tadb")->required()->check(CLI::ExistingFile);
+  aug->add_option("--out", aug_out, "output .tadb (the controls go beside it as OUT.controls.csv)")->required();
+  aug->add_option("--bvh", aug_bvh, "also write every range of the output as BVH into DIR");
+
   // export
   auto* exp = app.add_subcommand("export", "write a database as BVH takes or as Holden's database.bin");
   std::string exp_db, exp_bvh, exp_holden;
@@ -158,6 +184,38 @@ int run_cli(int argc, char** argv) {
       }
       save_tadb(imp_out, db);
       spdlog::info("import: wrote {} ({} frames, {} ranges)", imp_out, db.num_frames, db.ranges.size());
+    } else if (*ctl) {
+      ControlOptions co = ControlOptions::from_yaml(config.map("controls"), ControlOptions{});
+      ensure_parent_dir(ctl_out);
+      const GeneratedControls gen = generate_controls_detailed(co);
+      write_controls_csv(ctl_out, gen.trajectory);
+      if (!ctl_plots.empty()) write_control_plot_files(ctl_plots, gen, co.segments);
+      spdlog::info("controls: wrote {} ({} frames, {} windows)", ctl_out, gen.trajectory.num_frames(),
+                   gen.trajectory.window_starts.size());
+    } else if (*aug) {
+      AugmentOptions ao = augment_options(config);
+      ao.threads = threads;
+      ensure_parent_dir(aug_out);
+      const MotionDatabase source = load_tadb(aug_source);
+      const AugmentResult result = augment_database(source, ao);
+      save_tadb(aug_out, result.database);
+      ControlTrajectory all;
+      all.fps = source.fps;
+      for (const ControlTrajectory& c : result.controls) {
+        const int offset = all.num_frames();
+        for (int w : c.window_starts) all.window_starts.push_back(offset + w);
+        all.inputs.insert(all.inputs.end(), c.inputs.begin(), c.inputs.end());
+        all.path.insert(all.path.end(), c.path.begin(), c.path.end());
+      }
+      write_controls_csv(aug_out + ".controls.csv", all);
+      std::cout << "source:\n" << describe_database(source) << "augmented:\n" << describe_database(result.database);
+      spdlog::info("augment: wrote {} ({} synthesized + {} original frames, {:.1f}x the source)", aug_out,
+                   result.synthesized_frames, ao.include_original ? source.num_frames : 0,
+                   static_cast<double>(result.database.num_frames) / source.num_frames);
+      if (!aug_bvh.empty()) {
+        const auto paths = export_database_bvh(result.database, aug_bvh);
+        spdlog::info("augment: wrote {} BVH files to {}", paths.size(), aug_bvh);
+      }
     } else if (*info) {
       std::cout << describe_file(info_path, info_profile);
     } else if (*exp) {

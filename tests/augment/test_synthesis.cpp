@@ -1,0 +1,96 @@
+#include <gtest/gtest.h>
+
+#include "augment/synthesis.h"
+#include "motion/database_builder.h"
+#include "motion/error.h"
+#include "motion/synth/synth_capture.h"
+#include "motion/tadb_io.h"
+#include "motion/yaml_config.h"
+
+namespace trajaug {
+namespace {
+
+const MotionDatabase& small_source() {
+  static const MotionDatabase db = [] {
+    SynthOptions o;
+    o.seed = 21;
+    o.minutes = 1.5;
+    o.standing_take_s = 8.0;
+    const SynthCapture cap = generate_capture(o);
+    std::vector<Clip> clips;
+    for (const auto& t : cap.takes) clips.push_back(t.clip);
+    ImportOptions opt;
+    opt.mirror = true;
+    return build_database(cap.skeleton, SkeletonProfile::load("lafan1"), clips, opt);
+  }();
+  return db;
+}
+
+AugmentOptions small_options(int threads) {
+  AugmentOptions o;
+  o.seed = 4;
+  o.size_multiplier = 1.0;
+  o.segment_frames = 2400;
+  o.threads = threads;
+  return o;
+}
+
+TEST(Augment, SizesRangesAndLabels) {
+  const MotionDatabase& src = small_source();
+  const AugmentResult r = augment_database(src, small_options(2));
+  EXPECT_NEAR(r.synthesized_frames, src.num_frames, 2);
+  EXPECT_EQ(r.database.num_frames, r.synthesized_frames + src.num_frames);
+  EXPECT_NO_THROW(r.database.validate());
+  // One range per control window, then the original ranges.
+  int windows = 0;
+  for (const auto& c : r.controls) windows += static_cast<int>(c.window_starts.size());
+  EXPECT_EQ(r.database.ranges.size(), windows + src.ranges.size());
+  EXPECT_EQ(r.database.ranges.back().source, src.ranges.back().source);
+  // Labels follow the control: idle and walk/run from the gait asked for;
+  // forward-style frames are forward; strafe frames are read from the motion,
+  // and with a random held facing most of them move sideways or backward.
+  int f0 = 0, strafe = 0, strafe_nonforward = 0;
+  for (const ControlTrajectory& c : r.controls) {
+    for (int k = 0; k < c.num_frames(); ++k) {
+      const ControlInput& in = c.inputs[k];
+      const int f = f0 + k;
+      ASSERT_EQ(static_cast<int>(r.database.gait_speed[f]), static_cast<int>(in.gait)) << f;
+      if (in.gait == ControlGait::kIdle || in.style == ControlStyle::kForward) {
+        ASSERT_EQ(r.database.gait_direction[f], GaitDirection::kForward) << f;
+      } else {
+        ++strafe;
+        strafe_nonforward += r.database.gait_direction[f] != GaitDirection::kForward;
+      }
+    }
+    f0 += c.num_frames();
+  }
+  EXPECT_EQ(f0, r.synthesized_frames);
+  ASSERT_GT(strafe, 0);
+  EXPECT_GT(static_cast<double>(strafe_nonforward) / strafe, 0.5);
+}
+
+TEST(Augment, SameBytesForAnyThreadCount) {
+  const MotionDatabase& src = small_source();
+  const auto a = serialize_tadb(augment_database(src, small_options(1)).database);
+  const auto b = serialize_tadb(augment_database(src, small_options(2)).database);
+  EXPECT_EQ(a, b);
+  AugmentOptions other = small_options(2);
+  other.seed = 5;
+  EXPECT_NE(a, serialize_tadb(augment_database(src, other).database));
+}
+
+TEST(Augment, OptionsAreValidated) {
+  AugmentOptions o;
+  o.parts[0].fraction = 0.9;
+  EXPECT_THROW(o.validate(), Error);
+  const YamlMap bad = YamlMap::load_string("size_multiplier: 2\nparts:\n  - {name: a, fraction: 1.0, class_weights: {walk_forwrd: 1}}\n", "aug.yaml");
+  try {
+    AugmentOptions::from_yaml(bad, AugmentOptions{});
+    FAIL() << "typo accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("walk_forwrd"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace trajaug
