@@ -11,6 +11,7 @@
 #include "augment/control_generator.h"
 #include "augment/synthesis.h"
 #include "cli/info.h"
+#include "eval/coverage.h"
 #include "cli/version.h"
 #include "motion/bvh.h"
 #include "motion/database_builder.h"
@@ -125,6 +126,17 @@ int run_cli(int argc, char** argv) {
   aug->add_option("--out", aug_out, "output .tadb (the controls go beside it as OUT.controls.csv)")->required();
   aug->add_option("--bvh", aug_bvh, "also write every range of the output as BVH into DIR");
 
+  // coverage
+  auto* cov = app.add_subcommand("coverage", "trajectory coverage (paper section 5.1) of one or more databases");
+  std::vector<std::string> cov_dbs;
+  std::string cov_out;
+  int cov_samples = 10000;
+  uint64_t cov_seed = 1;
+  cov->add_option("databases", cov_dbs, ".tadb files")->required()->check(CLI::ExistingFile);
+  cov->add_option("--out-dir", cov_out, "write NAME.coverage_paths.csv and NAME.coverage_density.csv per database (for scripts/plot_coverage.py)");
+  cov->add_option("--samples", cov_samples, "sampled frames (default 10000)")->check(CLI::Range(10, 10000000));
+  cov->add_option("--seed", cov_seed, "sampling seed");
+
   // export
   auto* exp = app.add_subcommand("export", "write a database as BVH takes or as Holden's database.bin");
   std::string exp_db, exp_bvh, exp_holden;
@@ -215,6 +227,22 @@ int run_cli(int argc, char** argv) {
       if (!aug_bvh.empty()) {
         const auto paths = export_database_bvh(result.database, aug_bvh);
         spdlog::info("augment: wrote {} BVH files to {}", paths.size(), aug_bvh);
+      }
+    } else if (*cov) {
+      CoverageOptions co;
+      co.samples = cov_samples;
+      co.seed = cov_seed;
+      if (!cov_out.empty()) std::filesystem::create_directories(cov_out);
+      std::cout << fmt::format("{:<40} {:>10} {:>8} {:>8} {:>10}\n", "database", "std", "samples", "skipped", "std/max");
+      for (const std::string& path : cov_dbs) {
+        const std::string name = std::filesystem::path(path).stem().string();
+        const CoverageResult r = database_coverage(load_tadb(path), co, name);
+        std::cout << fmt::format("{:<40} {:>10.4f} {:>8} {:>8} {:>10.4f}\n", name, r.std, r.samples_used,
+                                 r.samples_skipped, r.std_max_normalised);
+        if (!cov_out.empty()) {
+          write_coverage_paths_csv(cov_out + "/" + name + ".coverage_paths.csv", r);
+          write_coverage_density_csv(cov_out + "/" + name + ".coverage_density.csv", r);
+        }
       }
     } else if (*info) {
       std::cout << describe_file(info_path, info_profile);

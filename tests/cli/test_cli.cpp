@@ -261,3 +261,28 @@ TEST(CliPipeline, InfoOnAShortBvhStillSummarises) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliPipeline, ControlsAndAugmentWithTheTinyPreset) {
+  const std::string dir = temp_dir("augment");
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
+  const CliRun c = run("--config " + cfg + " controls --out " + dir + "/controls.csv --plot-data " + dir + "/fig");
+  ASSERT_EQ(c.code, 0) << c.output;
+  const std::string csv = read_all(dir + "/controls.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')).find("frame,path_x"), 0u) << csv.substr(0, 200);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/fig.segments.csv"));
+  EXPECT_EQ(read_all(dir + "/controls.csv"), read_all(dir + "/fig.csv"));
+  ASSERT_EQ(run("--config " + cfg + " synth-capture --out " + dir + "/cap").code, 0);
+  ASSERT_EQ(run("--config " + cfg + " import " + dir + "/cap --profile lafan1 --out " + dir + "/src.tadb").code, 0);
+  const CliRun a = run("--config " + cfg + " augment --source " + dir + "/src.tadb --out " + dir + "/aug.tadb");
+  ASSERT_EQ(a.code, 0) << a.output;
+  EXPECT_NE(a.output.find("source:"), std::string::npos);
+  EXPECT_NE(a.output.find("augmented:"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/aug.tadb.controls.csv"));
+  // Deterministic whatever the thread count.
+  ASSERT_EQ(run("--threads 1 --config " + cfg + " augment --source " + dir + "/src.tadb --out " + dir + "/aug1.tadb").code, 0);
+  EXPECT_EQ(read_all(dir + "/aug.tadb"), read_all(dir + "/aug1.tadb"));
+}
+
+}  // namespace

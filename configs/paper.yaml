@@ -1,0 +1,25 @@
+# paper: LaFAN1 (walk1, run1, pushAndStumble1 of subject 5, mirrored; import with
+# --profile lafan1). The augmented dataset is a balanced part plus a
+# forward-biased part plus the original data (section 5.1).
+import:
+  fps: 60
+  mirror: true
+controls:
+  w: 1.0
+  window_min_frames: 120
+  window_max_frames: 1200
+motion_matching:
+  search_interval_s: 0.1
+  inertialization_halflife_s: 0.1
+augment:
+  seed: 1
+  size_multiplier: 10.0
+  include_original: true
+  segment_frames: 7200
+  parts:
+    - name: balanced
+      fraction: 0.5
+      class_weights: {idle_forward: 1, idle_strafe: 1, walk_forward: 1, walk_strafe: 1, run_forward: 1, run_strafe: 1}
+    - name: forward
+      fraction: 0.5
+      class_weights: {idle_forward: 1, idle_strafe: 0, walk_forward: 1, walk_strafe: 0, run_forward: 1, run_strafe: 0}

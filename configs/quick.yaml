@@ -1,0 +1,27 @@
+# quick: what scripts/run.sh runs on the embedded procedural capture.
+synth:
+  seed: 1
+  minutes: 8.0
+import:
+  fps: 60
+  mirror: true
+controls:
+  w: 1.0
+  window_min_frames: 120
+  window_max_frames: 1200
+motion_matching:
+  search_interval_s: 0.1
+  inertialization_halflife_s: 0.1
+augment:
+  seed: 1
+  size_multiplier: 5.0
+  include_original: true
+  segment_frames: 7200
+  parts:
+    # The paper composes a fully balanced part and a forward-biased part (section 5.1).
+    - name: balanced
+      fraction: 0.6
+      class_weights: {idle_forward: 1, idle_strafe: 1, walk_forward: 1, walk_strafe: 1, run_forward: 1, run_strafe: 1}
+    - name: forward
+      fraction: 0.4
+      class_weights: {idle_forward: 1, idle_strafe: 0, walk_forward: 1, walk_strafe: 0, run_forward: 1, run_strafe: 0}
