@@ -28,7 +28,7 @@ struct MotionMatchingOptions {
   float inertialization_halflife_s = 0.1f;
   int ignore_range_end = 20;       // candidates keep this many frames before their range end
   int ignore_surrounding = 20;     // do not jump within this many frames of the playing one
-  float transition_cost = 0.0f;    // a candidate must beat the current frame by this (bias to stay)
+  float transition_cost = 1.0f;    // a candidate must beat the current frame by this (bias to stay; see docs/AUGMENTATION.md)
   float force_velocity_change_mps2 = 50.0f;  // desired-velocity change rate that forces a search
   float force_rotation_change_rps = 50.0f;   // desired-facing change rate that forces a search
   float clamp_distance_m = 0.15f;  // the simulation stays this close to the character

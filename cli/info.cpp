@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "eval/foot_skating.h"
 #include "motion/bvh.h"
 #include "motion/database_builder.h"
 #include "motion/error.h"
@@ -40,6 +41,11 @@ std::string describe_database(const MotionDatabase& db) {
   for (int d = 0; d < kNumGaitDirections; ++d) {
     const double p = pct(dir[d], moving);
     line(fmt::format("  {:<9}{:>8} {:5.1f}% {}", gait_direction_name(static_cast<GaitDirection>(d)), dir[d], p, bar(p)));
+  }
+  if (!db.skeleton.roles.contacts.empty()) {
+    const FootSkating fs = foot_skating(db);
+    line(fmt::format("foot skating (Eq. 5): {:.5f} m per frame at 30 Hz ({:.4f} m/s)", fs.metres_per_frame_30hz,
+                     fs.metres_per_second));
   }
   for (int c = 0; c < db.num_contacts(); ++c) {
     int on = 0;
