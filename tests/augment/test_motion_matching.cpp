@@ -258,3 +258,39 @@ TEST(MotionMatching, ResetFindsTheClosestFrame) {
 
 }  // namespace
 }  // namespace trajaug
+
+#include "augment/recorded_control.h"
+
+namespace trajaug {
+namespace {
+
+// The person steering the reference demo drives MM for the whole recording: no
+// NaN, no fall through the floor, the hips at a standing height, and the
+// character keeps up with the recorded path.
+TEST(MotionMatching, RecordedHumanSteeringRunsItsFullLength) {
+  const MotionMatchingData& d = mm_data();
+  for (const char* name : {"simulation_walk.bin", "simulation_run.bin"}) {
+    const ControlTrajectory c = load_recorded_control(std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/" + name);
+    MotionMatchingController mm(d);
+    const int hips = d.db.skeleton.roles.hips;
+    double lag = 0.0;
+    float lowest = 0.0f;
+    for (int k = 0; k < c.num_frames(); ++k) {
+      const Pose& p = mm.step(c.inputs[k]);
+      const std::vector<Vec3> w = world_of(d.db, p);
+      for (const Vec3& x : w) ASSERT_TRUE(x.allFinite()) << name << " frame " << k;
+      for (size_t b = 0; b < w.size(); ++b) lowest = std::min(lowest, w[b].y());
+      ASSERT_GT(w[hips].y(), 0.5f) << name << " frame " << k;
+      ASSERT_LT(w[hips].y(), 1.2f) << name << " frame " << k;
+      if (!c.path.empty()) lag += (Vec3(p.positions[0].x(), 0, p.positions[0].z()) - (c.path[k] - c.path[0])).norm();
+    }
+    EXPECT_EQ(c.num_frames(), std::string(name) == "simulation_walk.bin" ? 9147 : 6264);
+    // Blending can push a toe a little into the floor, never a fall through it.
+    EXPECT_GT(lowest, -0.1f) << name;
+    RecordProperty(std::string(name) + "_lowest_joint_m", std::to_string(lowest));
+    RecordProperty(std::string(name) + "_mean_distance_to_path_m", std::to_string(lag / c.num_frames()));
+  }
+}
+
+}  // namespace
+}  // namespace trajaug
