@@ -11,7 +11,8 @@ namespace trajaug {
 MotionMatchingOptions MotionMatchingOptions::from_yaml(const YamlMap& m, MotionMatchingOptions d) {
   m.expect_keys({"features", "simulation", "search_interval_s", "inertialization_halflife_s", "ignore_range_end",
                  "ignore_surrounding", "transition_cost", "force_velocity_change_mps2", "force_rotation_change_rps",
-                 "clamp_distance_m", "clamp_angle_rad"});
+                 "clamp_distance_m", "clamp_angle_rad", "foot_lock"});
+  d.foot_lock = FootLockOptions::from_yaml(m.map("foot_lock"), d.foot_lock);
   if (m.has("features")) d.features = FeatureSchema::from_yaml(m.map("features"));
   d.simulation = SimulationOptions::from_yaml(m.map("simulation"), d.simulation);
   auto f = [&](const char* key, float def, double lo, double hi) { return static_cast<float>(m.number(key, def, lo, hi)); };
@@ -37,7 +38,7 @@ MotionMatchingData::MotionMatchingData(const MotionDatabase& database, const Mot
 }
 
 MotionMatchingController::MotionMatchingController(const MotionMatchingData& data)
-    : data_(data), inertializer_(data.db.num_bones) {
+    : data_(data), inertializer_(data.db.num_bones), foot_locker_(data.db.skeleton, data.db.contact_bones) {
   const int nb = data_.db.num_bones;
   pose_.positions.resize(nb);
   pose_.rotations.resize(nb);
@@ -83,6 +84,8 @@ void MotionMatchingController::reset_to_frame(int frame, const Vec3& root_positi
   last_desired_rot_ = sim_.rotation;
   last_gait_class_ = -1;
   transitions_ = 0;
+  foot_locker_.reset();
+  out_ = pose_;
 }
 
 void MotionMatchingController::reset(const Pose& pose) {
@@ -229,7 +232,9 @@ const Pose& MotionMatchingController::advance(const ControlInput& input, const s
   if (angle > o.clamp_angle_rad) {
     sim_.rotation = quat_slerp(pose_.rotations[0], sim_.rotation, o.clamp_angle_rad / angle);
   }
-  return pose_;
+  out_ = pose_;
+  foot_locker_.apply(out_, o.foot_lock, dt);
+  return out_;
 }
 
 }  // namespace trajaug

@@ -14,6 +14,7 @@
 #include "augment/controller.h"
 #include "augment/feature_search.h"
 #include "augment/features.h"
+#include "augment/foot_lock.h"
 #include "augment/inertialization.h"
 #include "motion/database.h"
 
@@ -33,6 +34,7 @@ struct MotionMatchingOptions {
   float force_rotation_change_rps = 50.0f;   // desired-facing change rate that forces a search
   float clamp_distance_m = 0.15f;  // the simulation stays this close to the character
   float clamp_angle_rad = 1.5707963f;
+  FootLockOptions foot_lock;       // post-process of the output pose (section `foot_lock:`)
 
   // Section `motion_matching:` (keys as the fields; `features:` and
   // `simulation:` subsections).
@@ -69,7 +71,7 @@ class MotionMatchingController : public Controller {
   float fps() const override { return data_.db.fps; }
 
   int frame() const { return frame_; }
-  const Pose& pose() const { return pose_; }
+  const Pose& pose() const { return out_; }
   int transitions() const { return transitions_; }
   const SimulationState& simulation() const { return sim_; }
   // The pose of a database frame with the root taken from the database (for tests).
@@ -81,8 +83,10 @@ class MotionMatchingController : public Controller {
 
   const MotionMatchingData& data_;
   SimulationState sim_;
-  Pose pose_;
+  Pose pose_;  // the animation (source frames + inertialization): what transitions blend from
+  Pose out_;   // pose_ with the foot-lock IK: what step returns
   Inertializer inertializer_;
+  FootLocker foot_locker_;
   int frame_ = 0;
   float search_timer_ = 0.0f;
   int transitions_ = 0;

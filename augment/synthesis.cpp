@@ -117,6 +117,10 @@ MotionDatabase synthesize(const MotionMatchingData& data, const ControlTrajector
     }
     out.gait_direction[f] = dir;
   }
+  // The foot-lock IK changed leg rotations after the controller's own velocities
+  // were known: derive every velocity from the recorded motion instead, as the
+  // importer does (the segment is continuous across its control windows).
+  if (n > 0) compute_velocities(out, 0, n);
   std::vector<int> starts = controls.window_starts.empty() ? std::vector<int>{0} : controls.window_starts;
   for (size_t w = 0; w < starts.size(); ++w) {
     const int a = starts[w], b = w + 1 < starts.size() ? starts[w + 1] : n;

@@ -128,13 +128,30 @@ std::vector<uint8_t> detect_contacts(const std::vector<float>& speeds, float thr
   return out;
 }
 
+void compute_velocities(MotionDatabase& db, int start, int count) {
+  const float dt = 1.0f / db.fps;
+  const int nb = db.num_bones;
+  for (int f = start + 1; f + 1 < start + count; ++f) {
+    for (int b = 0; b < nb; ++b) {
+      const size_t i = db.index(f, b), ip = db.index(f - 1, b), in = db.index(f + 1, b);
+      db.bone_velocities[i] = (db.bone_positions[in] - db.bone_positions[ip]) * (0.5f / dt);
+      const Vec3 w1 = quat_to_scaled_angle_axis(db.bone_rotations[in] * db.bone_rotations[i].conjugate());
+      const Vec3 w0 = quat_to_scaled_angle_axis(db.bone_rotations[i] * db.bone_rotations[ip].conjugate());
+      db.bone_angular_velocities[i] = (w0 + w1) * (0.5f / dt);
+    }
+  }
+  for (int b = 0; b < nb; ++b) {
+    extrapolate_ends(db.bone_velocities, start, count, nb, b);
+    extrapolate_ends(db.bone_angular_velocities, start, count, nb, b);
+  }
+}
+
 MotionDatabase build_clip_database(const Skeleton& skel, const SkeletonProfile& profile, const Clip& source_clip,
                                    const ImportOptions& options, const std::vector<GaitLabelSpan>& labels) {
   const Clip clip = resample_clip(source_clip, options.fps, profile.time_scale, options.resample);
   const int n = clip.num_frames;
   if (n < 8) fail("clip '{}': only {} frames at {} Hz; at least 8 are needed", clip.name, n, options.fps);
   const int nb_src = clip.num_bones, nb = nb_src + 1;
-  const float dt = 1.0f / options.fps;
 
   std::vector<Vec3> wp;
   std::vector<Quat> wr;
@@ -208,22 +225,9 @@ MotionDatabase build_clip_database(const Skeleton& skel, const SkeletonProfile& 
     }
   }
 
-  // Velocities and angular velocities by central differences (parent frame).
   db.bone_velocities.assign(static_cast<size_t>(n) * nb, Vec3::Zero());
   db.bone_angular_velocities.assign(static_cast<size_t>(n) * nb, Vec3::Zero());
-  for (int f = 1; f + 1 < n; ++f) {
-    for (int b = 0; b < nb; ++b) {
-      const size_t i = db.index(f, b), ip = db.index(f - 1, b), in = db.index(f + 1, b);
-      db.bone_velocities[i] = (db.bone_positions[in] - db.bone_positions[ip]) * (0.5f / dt);
-      const Vec3 w1 = quat_to_scaled_angle_axis(db.bone_rotations[in] * db.bone_rotations[i].conjugate());
-      const Vec3 w0 = quat_to_scaled_angle_axis(db.bone_rotations[i] * db.bone_rotations[ip].conjugate());
-      db.bone_angular_velocities[i] = (w0 + w1) * (0.5f / dt);
-    }
-  }
-  for (int b = 0; b < nb; ++b) {
-    extrapolate_ends(db.bone_velocities, 0, n, nb, b);
-    extrapolate_ends(db.bone_angular_velocities, 0, n, nb, b);
-  }
+  compute_velocities(db, 0, n);
 
   // Contacts: speed of each detect joint in world space.
   db.contact_bones = db.skeleton.detect_contact_joints();

@@ -56,6 +56,10 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
 MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonProfile& profile,
                           const ImportOptions& options);
 
+// Velocities and angular velocities (parent frame) of frames [start, start+count)
+// by central differences, with the reference's linear extrapolation at both ends.
+void compute_velocities(MotionDatabase& db, int start, int count);
+
 // Gait of one frame from root speed and the facing-vs-velocity angle.
 void infer_gait(float speed_mps, float angle_deg, const GaitThresholds& t, GaitSpeed* speed, GaitDirection* direction);
 

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "augment/synthesis.h"
+#include "eval/foot_skating.h"
 #include "motion/database_builder.h"
 #include "motion/error.h"
 #include "motion/synth/synth_capture.h"
@@ -67,6 +68,35 @@ TEST(Augment, SizesRangesAndLabels) {
   EXPECT_EQ(f0, r.synthesized_frames);
   ASSERT_GT(strafe, 0);
   EXPECT_GT(static_cast<double>(strafe_nonforward) / strafe, 0.5);
+}
+
+// Issue #3's bar: the augmented data plays back with planted feet, its foot
+// skating (Eq. 5) at most twice the source's. Without the foot lock the blends
+// between clips slide the feet (measured ~4x on the quick preset).
+// Measured on the quick preset's source (the 8-minute capture, mirrored); on a
+// 1.5-minute source the matches are poorer and the ratio is ~3.3.
+TEST(Augment, FootSkatingStaysWithinTwiceTheSource) {
+  SynthOptions so;  // the defaults: 8 minutes, seed 1, as configs/quick.yaml
+  const SynthCapture cap = generate_capture(so);
+  std::vector<Clip> clips;
+  for (const auto& t : cap.takes) clips.push_back(t.clip);
+  ImportOptions io;
+  io.mirror = true;
+  io.threads = 2;
+  const MotionDatabase src = build_database(cap.skeleton, SkeletonProfile::load("lafan1"), clips, io);
+  AugmentOptions o;
+  o.size_multiplier = 1.0;
+  o.include_original = false;
+  o.threads = 2;
+  const double fs_src = foot_skating(src).metres_per_frame_30hz;
+  const double fs_aug = foot_skating(augment_database(src, o).database).metres_per_frame_30hz;
+  RecordProperty("fs_source", std::to_string(fs_src));
+  RecordProperty("fs_augmented", std::to_string(fs_aug));
+  EXPECT_LE(fs_aug, 2.0 * fs_src);
+  o.motion_matching.foot_lock.enabled = false;
+  const double fs_unlocked = foot_skating(augment_database(src, o).database).metres_per_frame_30hz;
+  RecordProperty("fs_augmented_without_lock", std::to_string(fs_unlocked));
+  EXPECT_LT(fs_aug, 0.8 * fs_unlocked);
 }
 
 TEST(Augment, SameBytesForAnyThreadCount) {
