@@ -71,10 +71,17 @@ struct FeatureIndex::Tree {
 FeatureIndex::FeatureIndex(const FeatureMatrix& features, std::vector<uint32_t> candidates, int leaf_size)
     : features_(features), candidates_(std::move(candidates)) {
   if (candidates_.empty()) fail("search: an index needs at least one candidate frame");
+  if (features_.dims > 256) fail("search: {} feature dimensions exceed the cap of 256", features_.dims);
   for (uint32_t f : candidates_) {
     if (f >= static_cast<uint32_t>(features_.frames)) fail("search: candidate frame {} is outside the {} frames", f, features_.frames);
   }
   tree_ = std::make_unique<Tree>(features_, candidates_, leaf_size);
+  padded_dims_ = (features_.dims + 7) / 8 * 8;
+  padded_.assign(candidates_.size() * padded_dims_, 0.0f);
+  for (size_t i = 0; i < candidates_.size(); ++i) {
+    std::copy(features_.row(static_cast<int>(candidates_[i])), features_.row(static_cast<int>(candidates_[i])) + features_.dims,
+              padded_.begin() + i * padded_dims_);
+  }
 }
 
 FeatureIndex::~FeatureIndex() = default;
@@ -89,14 +96,40 @@ float FeatureIndex::cost(const float* query, int frame) const {
   return d;
 }
 
-SearchResult FeatureIndex::search(const float* query, int exclude_lo, int exclude_hi) const {
-  BestResult result{&candidates_, exclude_lo, exclude_hi};
+SearchResult FeatureIndex::search(const float* query, int exclude_lo, int exclude_hi, float bound) const {
+  BestResult result{&candidates_, exclude_lo, exclude_hi, bound};
   tree_->tree.findNeighbors(result, query, nanoflann::SearchParams());
   return {result.frame, result.best};
 }
 
-SearchResult FeatureIndex::brute_force(const float* query, int exclude_lo, int exclude_hi) const {
-  SearchResult best;
+SearchResult FeatureIndex::brute_force_simd(const float* query, int exclude_lo, int exclude_hi, float bound) const {
+  constexpr int kLanes = 8;
+  float q[256];
+  std::fill(q, q + padded_dims_, 0.0f);
+  std::copy(query, query + features_.dims, q);
+  SearchResult best{-1, bound};
+  const size_t n = candidates_.size();
+  for (size_t i = 0; i < n; ++i) {
+    const float* row = padded_.data() + i * padded_dims_;
+    float acc[kLanes] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (int c = 0; c < padded_dims_; c += kLanes) {
+      for (int k = 0; k < kLanes; ++k) {
+        const float d = q[c + k] - row[c + k];
+        acc[k] += d * d;
+      }
+    }
+    const float d = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+    if (d < best.cost) {
+      const int frame = static_cast<int>(candidates_[i]);
+      if (frame >= exclude_lo && frame <= exclude_hi) continue;
+      best = {frame, d};
+    }
+  }
+  return best;
+}
+
+SearchResult FeatureIndex::brute_force(const float* query, int exclude_lo, int exclude_hi, float bound) const {
+  SearchResult best{-1, bound};
   for (uint32_t f : candidates_) {
     const int frame = static_cast<int>(f);
     if (frame >= exclude_lo && frame <= exclude_hi) continue;

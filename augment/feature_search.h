@@ -34,8 +34,18 @@ class FeatureIndex {
 
   // Best candidate for a normalised query [dims], skipping frames in
   // [exclude_lo, exclude_hi] (pass an empty window, lo > hi, to skip none).
-  SearchResult search(const float* query, int exclude_lo = 1, int exclude_hi = 0) const;
-  SearchResult brute_force(const float* query, int exclude_lo = 1, int exclude_hi = 0) const;
+  // `bound`: a warm start (e.g. the playing frame's cost): only candidates
+  // strictly cheaper are looked for, which lets the tree prune more; when none
+  // is, the result is {-1, bound}.
+  SearchResult search(const float* query, int exclude_lo = 1, int exclude_hi = 0,
+                      float bound = std::numeric_limits<float>::infinity()) const;
+  SearchResult brute_force(const float* query, int exclude_lo = 1, int exclude_hi = 0,
+                           float bound = std::numeric_limits<float>::infinity()) const;
+  // The same scan over a padded copy of the candidate rows, 8 floats at a time
+  // (the compiler vectorises it): the fast baseline. Its sums run in another
+  // order, so costs agree with the others to rounding, not bit for bit.
+  SearchResult brute_force_simd(const float* query, int exclude_lo = 1, int exclude_hi = 0,
+                                float bound = std::numeric_limits<float>::infinity()) const;
   // Squared distance from the query to one frame's features.
   float cost(const float* query, int frame) const;
 
@@ -46,6 +56,8 @@ class FeatureIndex {
   struct Tree;
   const FeatureMatrix& features_;
   std::vector<uint32_t> candidates_;
+  int padded_dims_ = 0;
+  std::vector<float> padded_;  // [candidates x padded_dims_], zero padding
   std::unique_ptr<Tree> tree_;
 };
 

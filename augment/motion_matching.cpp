@@ -184,8 +184,9 @@ const Pose& MotionMatchingController::advance(const ControlInput& input, const s
     // mismatch alone), and either way the successor of the matched frame plays.
     const bool playable = frame_ < range.stop - o.ignore_range_end && !at_end;
     const float current = playable ? data_.index->cost(query_.data(), frame_) : std::numeric_limits<float>::infinity();
-    const SearchResult best =
-        data_.index->search(query_.data(), frame_ - o.ignore_surrounding, frame_ + o.ignore_surrounding);
+    // Warm start: only a candidate that beats staying by the transition cost matters.
+    const SearchResult best = data_.index->search(query_.data(), frame_ - o.ignore_surrounding,
+                                                  frame_ + o.ignore_surrounding, current - o.transition_cost);
     if (best.frame >= 0 && best.cost + o.transition_cost < current) {
       next = std::min(best.frame + 1, db.ranges[data_.range_of_frame[best.frame]].stop - 1);
       jump = true;
