@@ -92,6 +92,19 @@ TEST(Search, KdTreeEqualsBruteForceOnNearAndHardQueries) {
     const SearchResult kd = d.index->search(q.data(), lo, hi);
     const SearchResult bf = d.index->brute_force(q.data(), lo, hi);
     ASSERT_EQ(kd.cost, bf.cost) << "query " << i;
+    const SearchResult simd = d.index->brute_force_simd(q.data(), lo, hi);
+    ASSERT_NEAR(simd.cost, bf.cost, 1e-5f * (1.0f + bf.cost)) << "query " << i;
+    // A warm start (the cost of the query's own frame) changes nothing but speed:
+    // the same answer when something beats the bound, {-1, bound} otherwise.
+    const float bound = d.index->cost(q.data(), a);
+    const SearchResult warm = d.index->search(q.data(), lo, hi, bound);
+    const SearchResult warm_bf = d.index->brute_force(q.data(), lo, hi, bound);
+    ASSERT_EQ(warm.cost, warm_bf.cost) << "query " << i;
+    if (bf.cost < bound) {
+      ASSERT_EQ(warm.cost, bf.cost) << "query " << i;
+    } else {
+      ASSERT_EQ(warm.frame, -1) << "query " << i;
+    }
     if (kd.frame != bf.frame) ++ties;
     EXPECT_FALSE(kd.frame >= lo && kd.frame <= hi);
   }
