@@ -1,5 +1,6 @@
 #include "augment/features.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "motion/error.h"
@@ -101,6 +102,32 @@ void FeatureMatrix::validate() const {
   }
 }
 
+FeatureNormalisation feature_normalisation(const FeatureMatrix& m) {
+  FeatureNormalisation n;
+  for (const auto& b : m.schema.blocks) {
+    n.blocks.push_back(static_cast<uint8_t>(b.block));
+    n.weights.push_back(b.weight);
+  }
+  n.trajectory_offsets.assign(m.schema.trajectory_offsets.begin(), m.schema.trajectory_offsets.end());
+  n.offset = m.offset;
+  n.scale = m.scale;
+  return n;
+}
+
+bool normalisation_matches(const FeatureNormalisation& n, const FeatureSchema& schema) {
+  if (n.empty() || n.blocks.size() != schema.blocks.size()) return false;
+  for (size_t i = 0; i < n.blocks.size(); ++i) {
+    if (n.blocks[i] != static_cast<uint8_t>(schema.blocks[i].block) || n.weights[i] != schema.blocks[i].weight) return false;
+  }
+  return std::equal(n.trajectory_offsets.begin(), n.trajectory_offsets.end(), schema.trajectory_offsets.begin(),
+                    schema.trajectory_offsets.end());
+}
+
+void store_feature_normalisation(MotionDatabase& db, const FeatureSchema& schema) {
+  db.features = FeatureNormalisation{};
+  db.features = feature_normalisation(build_features(db, schema));
+}
+
 int database_gait_class(const MotionDatabase& db, int frame) {
   const int speed = static_cast<int>(db.gait_speed[frame]);
   const int strafe = db.gait_direction[frame] == GaitDirection::kForward ? 0 : 1;
@@ -177,6 +204,15 @@ FeatureMatrix build_features(const MotionDatabase& db, const FeatureSchema& sche
   m.values = compute_raw_features(db, schema);
   m.offset.assign(m.dims, 0.0f);
   m.scale.assign(m.dims, 1.0f);
+  if (normalisation_matches(db.features, schema) && db.features.offset.size() == static_cast<size_t>(m.dims)) {
+    m.offset = db.features.offset;
+    m.scale = db.features.scale;
+    for (int f = 0; f < m.frames; ++f) {
+      float* row = m.values.data() + static_cast<size_t>(f) * m.dims;
+      for (int c = 0; c < m.dims; ++c) row[c] = (row[c] - m.offset[c]) / m.scale[c];
+    }
+    return m;
+  }
   // Per column mean; per block one scale: the mean of its columns' standard
   // deviations, divided by the block's weight (the reference's normalisation).
   std::vector<double> mean(m.dims, 0.0), var(m.dims, 0.0);

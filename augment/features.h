@@ -60,9 +60,20 @@ struct FeatureMatrix {
 // clamp at the end of each range, as the reference does.
 std::vector<float> compute_raw_features(const MotionDatabase& db, const FeatureSchema& schema);
 
-// Raw features, then per-block normalisation. A block whose standard deviation is
-// zero is an error naming the block (never a silent epsilon).
+// Raw features, then per-block normalisation. When the database stores a
+// normalisation for this very schema (db.features), that one is used, so a
+// database is always searched with the statistics it was written with;
+// otherwise they are computed. A block whose standard deviation is zero is an
+// error naming the block (never a silent epsilon).
 FeatureMatrix build_features(const MotionDatabase& db, const FeatureSchema& schema);
+
+// The stored form of a matrix's normalisation, and whether a stored one belongs
+// to `schema`.
+FeatureNormalisation feature_normalisation(const FeatureMatrix& features);
+bool normalisation_matches(const FeatureNormalisation& stored, const FeatureSchema& schema);
+// Computes the features of `db` under `schema` (ignoring any stored statistics)
+// and stores their normalisation in db.features.
+void store_feature_normalisation(MotionDatabase& db, const FeatureSchema& schema);
 
 // The gait class of a database frame as a control would name it:
 // gait speed x (forward | strafe = sideways or backward).

@@ -194,6 +194,8 @@ int run_cli(int argc, char** argv) {
       } else {
         db = import_bvh(imp_paths, profile, opt);
       }
+      // The motion-matching normalisation travels with the database.
+      store_feature_normalisation(db, MotionMatchingOptions::from_yaml(config.map("motion_matching"), {}).features);
       save_tadb(imp_out, db);
       spdlog::info("import: wrote {} ({} frames, {} ranges)", imp_out, db.num_frames, db.ranges.size());
     } else if (*ctl) {
@@ -209,7 +211,8 @@ int run_cli(int argc, char** argv) {
       ao.threads = threads;
       ensure_parent_dir(aug_out);
       const MotionDatabase source = load_tadb(aug_source);
-      const AugmentResult result = augment_database(source, ao);
+      AugmentResult result = augment_database(source, ao);
+      store_feature_normalisation(result.database, ao.motion_matching.features);
       save_tadb(aug_out, result.database);
       ControlTrajectory all;
       all.fps = source.fps;

@@ -73,6 +73,20 @@ void MotionDatabase::validate() const {
     expect = ranges[r].stop;
   }
   if (expect != num_frames) fail("database: ranges cover {} frames of {}", expect, num_frames);
+  const FeatureNormalisation& fn = features;
+  if (!fn.empty()) {
+    if (fn.blocks.size() != fn.weights.size() || fn.offset.size() != fn.scale.size() || fn.blocks.empty()) {
+      fail("database: feature normalisation has mismatched sizes");
+    }
+    for (size_t c = 0; c < fn.offset.size(); ++c) {
+      if (!std::isfinite(fn.offset[c]) || !std::isfinite(fn.scale[c]) || !(fn.scale[c] > 0.0f)) {
+        fail("database: feature normalisation column {} is not finite or has a non-positive scale", c);
+      }
+    }
+    for (float w : fn.weights) {
+      if (!std::isfinite(w) || !(w > 0.0f)) fail("database: feature block weight {} is not positive", w);
+    }
+  }
   for (size_t i = 0; i < n; ++i) {
     const Quat& q = bone_rotations[i];
     if (!bone_positions[i].allFinite() || !bone_velocities[i].allFinite() || !bone_angular_velocities[i].allFinite() ||
@@ -114,6 +128,7 @@ void MotionDatabase::append(const MotionDatabase& o) {
   cat(contacts, o.contacts);
   cat(gait_speed, o.gait_speed);
   cat(gait_direction, o.gait_direction);
+  features = FeatureNormalisation{};  // the statistics of the parts do not describe the whole
   for (ClipRange r : o.ranges) {
     r.start += num_frames;
     r.stop += num_frames;

@@ -31,6 +31,17 @@ struct ClipRange {
   int length() const { return stop - start; }
 };
 
+// The motion-matching feature normalisation a database was searched with
+// (augment/features.h compiles the schema; this is its stored form): block ids
+// and weights, trajectory frame offsets, and per-column offset and scale.
+struct FeatureNormalisation {
+  std::vector<uint8_t> blocks;
+  std::vector<float> weights;
+  std::vector<int32_t> trajectory_offsets;
+  std::vector<float> offset, scale;
+  bool empty() const { return offset.empty(); }
+};
+
 struct MotionDatabase {
   Skeleton skeleton;  // bone 0 = "Simulation"; roles/contacts/mirror index this skeleton
   std::string profile;  // the skeleton profile it was imported with
@@ -47,6 +58,7 @@ struct MotionDatabase {
   std::vector<GaitSpeed> gait_speed;          // per frame
   std::vector<GaitDirection> gait_direction;  // per frame (idle frames: kForward)
   std::vector<ClipRange> ranges;
+  FeatureNormalisation features;  // empty until a stage computes it (import, augment)
 
   size_t index(int frame, int bone) const { return static_cast<size_t>(frame) * num_bones + bone; }
   int num_contacts() const { return static_cast<int>(contact_bones.size()); }

@@ -88,6 +88,18 @@ std::vector<uint8_t> serialize_tadb(const MotionDatabase& db) {
     w.put_string(cr.source);
     w.put<uint8_t>(cr.mirrored ? 1 : 0);
   }
+  const FeatureNormalisation& fn = db.features;
+  w.put<uint8_t>(fn.empty() ? 0 : 1);
+  if (!fn.empty()) {
+    w.put<uint32_t>(static_cast<uint32_t>(fn.blocks.size()));
+    w.put_array(fn.blocks);
+    w.put_array(fn.weights);
+    w.put<uint32_t>(static_cast<uint32_t>(fn.trajectory_offsets.size()));
+    w.put_array(fn.trajectory_offsets);
+    w.put<uint32_t>(static_cast<uint32_t>(fn.offset.size()));
+    w.put_array(fn.offset);
+    w.put_array(fn.scale);
+  }
   auto& bytes = w.bytes();
   const uint64_t body = bytes.size() - kHeader;
   std::memcpy(bytes.data() + 8, &body, sizeof(body));
@@ -103,8 +115,8 @@ MotionDatabase deserialize_tadb(const uint8_t* data, size_t size, const std::str
   uint64_t body;
   std::memcpy(&version, data + 4, 4);
   std::memcpy(&body, data + 8, 8);
-  if (version != kTadbVersion) {
-    fail("{}: .tadb format version {}, this build reads version {}; re-import the source", source, version, kTadbVersion);
+  if (version != kTadbVersion && version != 1) {
+    fail("{}: .tadb format version {}, this build reads versions 1 to {}; re-import the source", source, version, kTadbVersion);
   }
   if (body != size - kHeader - 4) {
     fail("{}: truncated or padded: header says {} body bytes, the file holds {}", source, body, size - kHeader - 4);
@@ -171,6 +183,20 @@ MotionDatabase deserialize_tadb(const uint8_t* data, size_t size, const std::str
     cr.source = r.get_string("range source", 4096);
     cr.mirrored = r.get<uint8_t>("range mirror flag") != 0;
     db.ranges.push_back(cr);
+  }
+  if (version >= 2 && r.get<uint8_t>("feature normalisation flag") != 0) {
+    FeatureNormalisation& fn = db.features;
+    const uint32_t nblocks = r.get<uint32_t>("feature block count");
+    if (nblocks == 0 || nblocks > 64) fail("{}: corrupt: {} feature blocks", source, nblocks);
+    r.get_array(fn.blocks, nblocks, "feature blocks");
+    r.get_array(fn.weights, nblocks, "feature weights");
+    const uint32_t noff = r.get<uint32_t>("trajectory offset count");
+    if (noff > 64) fail("{}: corrupt: {} trajectory offsets", source, noff);
+    r.get_array(fn.trajectory_offsets, noff, "trajectory offsets");
+    const uint32_t dims = r.get<uint32_t>("feature dimension count");
+    if (dims == 0 || dims > 4096) fail("{}: corrupt: {} feature dimensions", source, dims);
+    r.get_array(fn.offset, dims, "feature offsets");
+    r.get_array(fn.scale, dims, "feature scales");
   }
   if (r.remaining() != 0) fail("{}: corrupt: {} unexpected bytes after the ranges", source, r.remaining());
   try {

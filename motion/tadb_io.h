@@ -19,7 +19,9 @@
 
 namespace trajaug {
 
-constexpr uint32_t kTadbVersion = 1;
+// Version 2 adds the optional feature normalisation after the ranges; version 1
+// files (without it) are still read.
+constexpr uint32_t kTadbVersion = 2;
 
 std::vector<uint8_t> serialize_tadb(const MotionDatabase& db);
 MotionDatabase deserialize_tadb(const uint8_t* data, size_t size, const std::string& source);

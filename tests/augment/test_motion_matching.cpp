@@ -60,6 +60,25 @@ TEST(Features, DefaultSchemaIs27DimensionalAndNormalised) {
   }
 }
 
+TEST(Features, StoredNormalisationIsUsedForItsSchemaOnly) {
+  MotionDatabase db = source();
+  const FeatureSchema schema = FeatureSchema::defaults();
+  store_feature_normalisation(db, schema);
+  EXPECT_TRUE(normalisation_matches(db.features, schema));
+  const FeatureMatrix computed = build_features(source(), schema);
+  EXPECT_EQ(db.features.offset, computed.offset);
+  EXPECT_EQ(db.features.scale, computed.scale);
+  // Stored statistics win over recomputation for the same schema...
+  db.features.scale[0] *= 2.0f;
+  const FeatureMatrix stored = build_features(db, schema);
+  EXPECT_FLOAT_EQ(stored.row(10)[0], 0.5f * computed.row(10)[0]);
+  // ...and are ignored for another schema.
+  FeatureSchema other = schema;
+  other.blocks[0].weight = 0.5f;
+  EXPECT_FALSE(normalisation_matches(db.features, other));
+  EXPECT_EQ(build_features(db, other).offset, build_features(source(), other).offset);
+}
+
 TEST(Features, ZeroVarianceBlockIsAnError) {
   MotionDatabase db = source();
   for (auto& g : db.gait_speed) g = GaitSpeed::kWalk;

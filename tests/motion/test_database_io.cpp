@@ -698,3 +698,44 @@ TEST(StagedDirectory, FilesAppearOnlyOnCommit) {
 
 }  // namespace
 }  // namespace trajaug
+
+namespace trajaug {
+namespace {
+
+TEST(TadbIo, FeatureNormalisationRoundTripsAndVersion1StillLoads) {
+  TempDir dir;
+  MotionDatabase db = capture_db();
+  db.features.blocks = {0, 4};
+  db.features.weights = {0.75f, 1.5f};
+  db.features.trajectory_offsets = {20, 40, 60};
+  db.features.offset = {0.1f, -0.2f, 0.3f};
+  db.features.scale = {1.0f, 2.0f, 0.5f};
+  const std::string path = dir.file("f.tadb");
+  save_tadb(path, db);
+  const MotionDatabase back = load_tadb(path);
+  EXPECT_EQ(back.features.blocks, db.features.blocks);
+  EXPECT_EQ(back.features.weights, db.features.weights);
+  EXPECT_EQ(back.features.trajectory_offsets, db.features.trajectory_offsets);
+  EXPECT_EQ(back.features.offset, db.features.offset);
+  EXPECT_EQ(back.features.scale, db.features.scale);
+  // A version-1 file is a version-2 file without the trailing feature flag.
+  std::vector<uint8_t> v2 = serialize_tadb(capture_db());
+  std::vector<uint8_t> v1(v2.begin(), v2.end() - 5);  // drop flag byte (0) and CRC
+  const uint32_t one = 1;
+  std::memcpy(v1.data() + 4, &one, 4);
+  const uint64_t body = v1.size() - 16;
+  std::memcpy(v1.data() + 8, &body, 8);
+  v1.resize(v1.size() + 4);
+  const uint32_t crc = crc32(v1.data(), v1.size() - 4);
+  std::memcpy(v1.data() + v1.size() - 4, &crc, 4);
+  write_bytes(dir.file("v1.tadb"), v1);
+  const MotionDatabase old = load_tadb(dir.file("v1.tadb"));
+  expect_identical(capture_db(), old);
+  EXPECT_TRUE(old.features.empty());
+  // A bad stored scale is refused.
+  db.features.scale[1] = 0.0f;
+  expect_error([&] { save_tadb(path, db); }, {"feature normalisation"});
+}
+
+}  // namespace
+}  // namespace trajaug
