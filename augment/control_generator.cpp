@@ -93,7 +93,7 @@ void spring(double& x, double& v, double goal, double halflife_s, double dt) {
   if (goal == 0.0 && std::abs(x) < 1e-4 && std::abs(v) < 1e-4) x = v = 0.0;
 }
 
-ControlWindow draw_window(const ControlOptions& o, ControlRandom& rng, int start) {
+ControlWindow draw_window(const ControlOptions& o, Random& rng, int start) {
   ControlWindow win;
   win.start_frame = start;
   win.num_frames = o.window_min_frames + rng.index(o.window_max_frames - o.window_min_frames + 1);
@@ -189,8 +189,8 @@ GeneratedControls generate_controls_detailed(const ControlOptions& o) {
   GeneratedControls g;
   g.radii = {o.r1_min_w * o.w, o.r1_max_w * o.w, o.r2_min_w * o.w, o.r2_max_w * o.w};
   g.path = ControlPath(o.path_sample_step_w * o.w);
-  ControlRandom segment_rng(control_stream_seed(o.seed, 0));
-  ControlRandom window_rng(control_stream_seed(o.seed, 1));
+  Random segment_rng(mix_seed(o.seed, 0));
+  Random window_rng(mix_seed(o.seed, 1));
   auto grow = [&] {
     for (int k = 0; k < o.segments; ++k) {
       g.segments.push_back(sample_control_segment(g.radii, segment_rng));

@@ -4,7 +4,7 @@
 // into a control path x(s) (control_path.h), walked at a spring-blended speed
 // through windows of one gait class each, giving a ControlTrajectory at the
 // database rate. Deterministic from the seed: the same options give the same
-// bytes with any standard library (ControlRandom draws, fixed-format CSV).
+// bytes with any standard library (Random draws, fixed-format CSV).
 //
 // Per window (N ~ U{window_min_frames .. window_max_frames} frames, the last
 // one cut at total_frames), four draws in this order whatever the class:

@@ -9,13 +9,6 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586476925;
 }  // namespace
 
-uint64_t control_stream_seed(uint64_t seed, uint64_t stream) {
-  uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
 ControlSegment ControlSegment::from_polar(double theta1_rad, double r1_m, double theta2_rad, double r2_m) {
   ControlSegment c;
   c.theta1_rad = theta1_rad;
@@ -54,7 +47,7 @@ Vec2d ControlSegment::derivative(double u) const {
   return -m1 * (a * a / (2.0 * h)) - (x2 / h - m1 * (h / 6.0)) + x3 / h;
 }
 
-ControlSegment sample_control_segment(const SegmentRadii& radii, ControlRandom& rng) {
+ControlSegment sample_control_segment(const SegmentRadii& radii, Random& rng) {
   const double theta1 = rng.uniform(0.0, kTwoPi);
   const double r1 = rng.uniform(radii.r1_min_m, radii.r1_max_m);
   const Vec2d x2(std::cos(theta1) * r1, std::sin(theta1) * r1);

@@ -20,6 +20,8 @@
 
 #include <Eigen/Core>
 
+#include "motion/random.h"
+
 namespace trajaug {
 
 using Vec2d = Eigen::Vector2d;
@@ -28,23 +30,6 @@ using Vec2d = Eigen::Vector2d;
 // std::mt19937_64 is specified bit for bit by the standard, the std::
 // distributions are not, so the draws are made here and a seed gives the same
 // numbers with any standard library.
-class ControlRandom {
- public:
-  explicit ControlRandom(uint64_t seed) : engine_(seed) {}
-  // Uniform in [0, 1).
-  double uniform() { return static_cast<double>(engine_() >> 11) * (1.0 / 9007199254740992.0); }
-  // Uniform in [lo, hi) (hi only when lo == hi).
-  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  // Uniform integer in [0, n), n >= 1.
-  int index(int n) { return static_cast<int>(uniform() * n) % n; }
-
- private:
-  std::mt19937_64 engine_;
-};
-
-// splitmix64 of (seed, stream): independent streams from one seed.
-uint64_t control_stream_seed(uint64_t seed, uint64_t stream);
-
 // Eq. (2) in metres (already multiplied by the scale w).
 struct SegmentRadii {
   double r1_min_m = 1.0, r1_max_m = 3.0;
@@ -75,6 +60,6 @@ struct ControlSegment {
 // Draws one segment: theta_i ~ U[0, 2pi), r_i ~ U[r_i_min, r_i_max] (Eq. (1)),
 // four draws in the order theta1, r1, theta2, r2. In the measure-zero case that
 // x3 falls within 1e-6 m of x2 the pair (theta2, r2) is drawn again.
-ControlSegment sample_control_segment(const SegmentRadii& radii, ControlRandom& rng);
+ControlSegment sample_control_segment(const SegmentRadii& radii, Random& rng);
 
 }  // namespace trajaug

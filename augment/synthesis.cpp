@@ -6,7 +6,7 @@
 #include "motion/database_builder.h"
 #include "motion/error.h"
 #include "motion/progress.h"
-#include "motion/synth/synth_random.h"
+#include "motion/random.h"
 #include "motion/yaml_config.h"
 
 namespace trajaug {
@@ -157,12 +157,12 @@ AugmentResult augment_database(const MotionDatabase& source, const AugmentOption
       const Job& j = jobs[i];
       const uint64_t stream = static_cast<uint64_t>(j.part) * 1'000'003ull + static_cast<uint64_t>(j.segment);
       ControlOptions co = o.controls;
-      co.seed = synth::mix_seed(o.seed, stream);
+      co.seed = mix_seed(o.seed, stream);
       co.fps = source.fps;
       co.total_frames = j.frames;
       std::copy(o.parts[j.part].class_weights, o.parts[j.part].class_weights + kNumControlClasses, co.class_weights);
       controls[i] = generate_controls(co);
-      synth::Random rng(synth::mix_seed(o.seed ^ 0x5eedull, stream));
+      Random rng(mix_seed(o.seed ^ 0x5eedull, stream));
       const auto& cand = data.index->candidates();
       const int start = static_cast<int>(cand[rng.index(static_cast<int>(cand.size()))]);
       const std::string name = o.parts[j.part].name + "_s" + std::to_string(j.segment);

@@ -17,7 +17,7 @@
 #include "augment/features.h"
 #include "motion/database_builder.h"
 #include "motion/synth/synth_capture.h"
-#include "motion/synth/synth_random.h"
+#include "motion/random.h"
 
 namespace trajaug {
 namespace {
@@ -55,7 +55,7 @@ const Tiled& tiled(int copies) {
   t.features = b;
   t.features.frames = b.frames * copies;
   t.features.values.resize(static_cast<size_t>(t.features.frames) * b.dims);
-  synth::Random rng(99);
+  Random rng(99);
   for (int c = 1; c < copies; ++c) {
     for (size_t i = 0; i < b.values.size(); ++i) {
       t.features.values[c * b.values.size() + i] = b.values[i] + static_cast<float>(rng.uniform(-0.05, 0.05));

@@ -14,7 +14,7 @@
 #include "motion/skeleton.h"
 #include "motion/synth/footsteps.h"
 #include "motion/synth/root_path.h"
-#include "motion/synth/synth_random.h"
+#include "motion/random.h"
 
 namespace trajaug::synth {
 

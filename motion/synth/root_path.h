@@ -8,7 +8,7 @@
 
 #include "motion/database.h"
 #include "motion/math.h"
-#include "motion/synth/synth_random.h"
+#include "motion/random.h"
 
 namespace trajaug::synth {
 

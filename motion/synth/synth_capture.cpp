@@ -15,7 +15,6 @@
 
 namespace trajaug {
 
-using synth::Random;
 
 SynthOptions SynthOptions::from_yaml(const YamlMap& m, SynthOptions d) {
   m.expect_keys({"seed", "minutes", "forward_fraction", "sideways_fraction", "backward_fraction", "idle_fraction",
@@ -98,7 +97,7 @@ struct TakePlan {
 };
 
 SynthTake make_take(const Skeleton& skel, const TakePlan& plan, const SynthOptions& o, uint64_t stream) {
-  Random rng(synth::mix_seed(o.seed, stream));
+  Random rng(mix_seed(o.seed, stream));
   synth::ScheduleOptions so;
   so.kind = plan.kind;
   so.duration_s = plan.duration_s;

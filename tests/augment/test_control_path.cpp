@@ -10,7 +10,7 @@ namespace trajaug {
 namespace {
 
 ControlPath make_path(int k, uint64_t seed, double step = 0.01) {
-  ControlRandom rng(seed);
+  Random rng(seed);
   ControlPath p(step);
   for (int i = 0; i < k; ++i) p.append(sample_control_segment(SegmentRadii{}, rng));
   return p;
@@ -36,7 +36,7 @@ TEST(ControlPath, StitchedContinuousInPositionAndTangentAtEveryJoint) {
 TEST(ControlPath, UnstitchedSegmentsWouldFailTheJointCheck) {
   // The joint check can fail: consecutive raw segments both start at the origin
   // with unrelated tangents.
-  ControlRandom rng(7);
+  Random rng(7);
   int breaks = 0;
   ControlSegment prev = sample_control_segment(SegmentRadii{}, rng);
   for (int k = 0; k < 50; ++k) {
@@ -50,7 +50,7 @@ TEST(ControlPath, UnstitchedSegmentsWouldFailTheJointCheck) {
 TEST(ControlPath, ArcLengthParameterisation) {
   const ControlPath p = make_path(40, 3);
   const double ds = 1e-3;
-  ControlRandom rng(99);
+  Random rng(99);
   int worse = 0;
   const int n = 5000;
   for (int i = 0; i < n; ++i) {
@@ -91,7 +91,7 @@ TEST(ControlPath, PositionsLieOnTheSegmentsAndTangentsFollowThem) {
     ASSERT_LT((p.position(pl.s_start_m) - pl.start_m()).norm(), 1e-9);
     ASSERT_EQ(p.segment_at(0.5 * (pl.s_start_m + pl.s_end_m)), k);
   }
-  ControlRandom rng(1);
+  Random rng(1);
   int agree = 0;
   const int n = 2000;
   for (int i = 0; i < n; ++i) {

@@ -19,7 +19,7 @@ double chi_square(const std::vector<int>& counts, double expected) {
 }
 
 std::vector<ControlSegment> draw(int n, uint64_t seed, const SegmentRadii& radii = {}) {
-  ControlRandom rng(seed);
+  Random rng(seed);
   std::vector<ControlSegment> out;
   for (int i = 0; i < n; ++i) out.push_back(sample_control_segment(radii, rng));
   return out;
@@ -90,7 +90,7 @@ TEST(ControlSegment, AnglesAndRadiiAreUniform) {
 TEST(ControlSegment, AngleTestRejectsANonUniformSource) {
   // The statistic above can fail: angles squeezed into half the circle do.
   std::vector<int> counts(12);
-  ControlRandom rng(3);
+  Random rng(3);
   for (int i = 0; i < 5000; ++i) ++counts[static_cast<int>(rng.uniform(0.0, kTwoPi) * 0.5 / kTwoPi * 12)];
   EXPECT_GT(chi_square(counts, 5000.0 / 12), kChi2Df11P001);
 }
@@ -150,7 +150,7 @@ TEST(ControlSegment, SameSeedSameSegments) {
     differ = differ || a[i].x2 != c[i].x2;
   }
   EXPECT_TRUE(differ);
-  EXPECT_NE(control_stream_seed(1, 0), control_stream_seed(1, 1));
+  EXPECT_NE(mix_seed(1, 0), mix_seed(1, 1));
 }
 
 }  // namespace

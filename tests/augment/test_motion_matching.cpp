@@ -9,7 +9,7 @@
 #include "motion/database_builder.h"
 #include "motion/error.h"
 #include "motion/synth/synth_capture.h"
-#include "motion/synth/synth_random.h"
+#include "motion/random.h"
 
 namespace trajaug {
 namespace {
@@ -98,7 +98,7 @@ TEST(Features, ZeroVarianceBlockIsAnError) {
 TEST(Search, KdTreeEqualsBruteForceOnNearAndHardQueries) {
   const MotionMatchingData& d = mm_data();
   const FeatureMatrix& F = d.features;
-  synth::Random rng(5);
+  Random rng(5);
   std::vector<float> q(F.dims);
   const int traj = F.schema.column(FeatureBlock::kTrajectoryPositions);
   int ties = 0;
@@ -222,7 +222,7 @@ std::vector<Vec3> world_of(const MotionDatabase& db, const Pose& p) {
 
 // Random control: a new stick, gait and facing every 0.3-2 s.
 struct RandomControl {
-  synth::Random rng;
+  Random rng;
   ControlInput in;
   int left = 0;
   explicit RandomControl(uint64_t seed) : rng(seed) {}

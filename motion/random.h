@@ -1,12 +1,13 @@
 #pragma once
-// A portable random source for the generator: std::mt19937_64 is specified
+// The portable random source of every stage (procedural capture, controls,
+// augmentation): std::mt19937_64 is specified
 // bit-for-bit by the standard, the std:: distributions are not, so the uniform
 // draws are made here and the same seed gives the same bytes on any library.
 
 #include <cstdint>
 #include <random>
 
-namespace trajaug::synth {
+namespace trajaug {
 
 class Random {
  public:
@@ -29,4 +30,4 @@ inline uint64_t mix_seed(uint64_t seed, uint64_t stream) {
   return z ^ (z >> 31);
 }
 
-}  // namespace trajaug::synth
+}  // namespace trajaug
