@@ -26,10 +26,6 @@ namespace trajaug {
 
 using Vec2d = Eigen::Vector2d;
 
-// A portable random source (the approach of motion/synth/synth_random.h):
-// std::mt19937_64 is specified bit for bit by the standard, the std::
-// distributions are not, so the draws are made here and a seed gives the same
-// numbers with any standard library.
 // Eq. (2) in metres (already multiplied by the scale w).
 struct SegmentRadii {
   double r1_min_m = 1.0, r1_max_m = 3.0;
