@@ -28,7 +28,9 @@ BUILD_DIR=build
 EXTRA=()
 if [ "${1:-}" = "--sanitize" ]; then
   BUILD_DIR=build-asan
-  EXTRA=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DTRAJAUG_SANITIZE=ON -DTRAJAUG_BUILD_BENCH=OFF)
+  # LibTorch itself is not built with the sanitizers: its side is left out here
+  # (the Release pass tests it).
+  EXTRA=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DTRAJAUG_SANITIZE=ON -DTRAJAUG_BUILD_BENCH=OFF -DTRAJAUG_WITH_TORCH=OFF)
 else
   EXTRA=(-DCMAKE_BUILD_TYPE=Release)
 fi
