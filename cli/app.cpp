@@ -194,8 +194,13 @@ int run_cli(int argc, char** argv) {
       } else {
         db = import_bvh(imp_paths, profile, opt);
       }
-      // The motion-matching normalisation travels with the database.
-      store_feature_normalisation(db, MotionMatchingOptions::from_yaml(config.map("motion_matching"), {}).features);
+      // The motion-matching normalisation travels with the database. A capture
+      // without the variety to normalise (e.g. one still pose) still imports.
+      try {
+        store_feature_normalisation(db, MotionMatchingOptions::from_yaml(config.map("motion_matching"), {}).features);
+      } catch (const Error& e) {
+        spdlog::warn("import: no feature normalisation stored: {}", e.what());
+      }
       save_tadb(imp_out, db);
       spdlog::info("import: wrote {} ({} frames, {} ranges)", imp_out, db.num_frames, db.ranges.size());
     } else if (*ctl) {

@@ -286,3 +286,26 @@ TEST(CliPipeline, ControlsAndAugmentWithTheTinyPreset) {
 }
 
 }  // namespace
+
+namespace {
+
+// A capture of one still pose imports (with a warning) even though its motion
+// cannot normalise matching features.
+TEST(CliPipeline, StillCaptureImportsWithoutFeatureStatistics) {
+  const std::string dir = temp_dir("still");
+  ASSERT_EQ(run("synth-capture --out " + dir + "/cap --minutes 0.5 --seed 3").code, 0);
+  const std::string take = read_all(dir + "/cap/walk1_subject5.bvh");
+  const std::string head = take.substr(0, take.find("MOTION"));
+  const size_t ft = take.find("Frame Time:");
+  const size_t first = take.find('\n', ft) + 1;
+  const std::string row = take.substr(first, take.find('\n', first) - first);
+  std::string still = head + "MOTION\nFrames: 20\nFrame Time: 0.033333\n";
+  for (int i = 0; i < 20; ++i) still += row + "\n";
+  std::ofstream(dir + "/still.bvh") << still;
+  const CliRun r = run("import " + dir + "/still.bvh --profile lafan1 --out " + dir + "/still.tadb");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("no feature normalisation stored"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/still.tadb"));
+}
+
+}  // namespace
