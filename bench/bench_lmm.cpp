@@ -21,9 +21,7 @@ void BM_LmmStep(benchmark::State& state) {
     return;
   }
   const LmmNets nets = load_lmm_nets(ref);
-  std::vector<int> parents = {-1};
-  for (int p : lafan1_skeleton().parents) parents.push_back(p < 0 ? 0 : p + 1);
-  LmmController lmm(nets, parents, LmmOptions{});
+  LmmController lmm(nets, add_root_bone(lafan1_skeleton(), "Simulation").parents, LmmOptions{});
   const ControlTrajectory c = load_recorded_control(ref + "/simulation_walk.bin");
   size_t k = 0;
   for (auto _ : state) {

@@ -26,13 +26,9 @@ const FeatureMatrix& base_features() {
   static const FeatureMatrix f = [] {
     SynthOptions o;
     o.minutes = 4.3;  // ~31k frames at 60 Hz once mirrored
-    const SynthCapture cap = generate_capture(o);
-    std::vector<Clip> clips;
-    for (const auto& t : cap.takes) clips.push_back(t.clip);
     ImportOptions io;
     io.mirror = true;
-    const MotionDatabase db = build_database(cap.skeleton, SkeletonProfile::load("lafan1"), clips, io);
-    return build_features(db, FeatureSchema::defaults());
+    return build_features(capture_database(generate_capture(o), io), FeatureSchema::defaults());
   }();
   return f;
 }

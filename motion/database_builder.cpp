@@ -184,27 +184,7 @@ MotionDatabase build_clip_database(const Skeleton& skel, const SkeletonProfile& 
   db.fps = options.fps;
   db.num_frames = n;
   db.num_bones = nb;
-  db.skeleton.names.push_back("Simulation");
-  db.skeleton.parents.push_back(-1);
-  db.skeleton.offsets.push_back(Vec3::Zero());
-  for (int j = 0; j < nb_src; ++j) {
-    db.skeleton.names.push_back(skel.names[j]);
-    db.skeleton.parents.push_back(skel.parents[j] < 0 ? 0 : skel.parents[j] + 1);
-    db.skeleton.offsets.push_back(skel.offsets[j]);
-  }
-  auto shift = [](int j) { return j < 0 ? -1 : j + 1; };
-  db.skeleton.roles = skel.roles;
-  db.skeleton.roles.hips = shift(skel.roles.hips);
-  db.skeleton.roles.root_position = shift(skel.roles.root_position);
-  db.skeleton.roles.root_direction = shift(skel.roles.root_direction);
-  db.skeleton.roles.left_foot = shift(skel.roles.left_foot);
-  db.skeleton.roles.right_foot = shift(skel.roles.right_foot);
-  db.skeleton.roles.left_toe = shift(skel.roles.left_toe);
-  db.skeleton.roles.right_toe = shift(skel.roles.right_toe);
-  for (auto& c : db.skeleton.roles.contacts) c.joint = shift(c.joint);
-  db.skeleton.mirror.assign(nb, 0);
-  for (int j = 0; j < nb_src; ++j) db.skeleton.mirror[j + 1] = skel.mirror.empty() ? j + 1 : skel.mirror[j] + 1;
-  db.skeleton.mirror_local_flip = skel.mirror_local_flip;
+  db.skeleton = add_root_bone(skel, "Simulation");
 
   db.bone_positions.resize(static_cast<size_t>(n) * nb);
   db.bone_rotations.resize(static_cast<size_t>(n) * nb);

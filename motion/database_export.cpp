@@ -25,36 +25,9 @@ std::string file_safe(const std::string& s) {
 }  // namespace
 
 Skeleton capture_skeleton(const MotionDatabase& db) {
-  const Skeleton& d = db.skeleton;
-  const int nb = d.num_bones();
+  const int nb = db.skeleton.num_bones();
   if (nb < 2) fail("database export: the skeleton has {} bones; expected the simulation bone and a capture skeleton", nb);
-  // Bone 0 goes, so every index drops by one and references to bone 0 become -1.
-  auto down = [](int j) { return j <= 0 ? -1 : j - 1; };
-  Skeleton s;
-  for (int j = 1; j < nb; ++j) {
-    s.names.push_back(d.names[j]);
-    s.parents.push_back(down(d.parents[j]));
-    s.offsets.push_back(d.offsets[j]);
-  }
-  s.roles = d.roles;
-  s.roles.hips = down(d.roles.hips);
-  s.roles.root_position = down(d.roles.root_position);
-  s.roles.root_direction = down(d.roles.root_direction);
-  s.roles.left_foot = down(d.roles.left_foot);
-  s.roles.right_foot = down(d.roles.right_foot);
-  s.roles.left_toe = down(d.roles.left_toe);
-  s.roles.right_toe = down(d.roles.right_toe);
-  s.roles.contacts.clear();
-  for (ContactJoint c : d.roles.contacts) {
-    if (c.joint <= 0) continue;  // the simulation bone has no place in the capture skeleton
-    c.joint -= 1;
-    s.roles.contacts.push_back(c);
-  }
-  if (!d.mirror.empty()) {
-    for (int j = 1; j < nb; ++j) s.mirror.push_back(down(d.mirror[j]));
-  }
-  s.mirror_local_flip = d.mirror_local_flip;
-  return s;
+  return drop_root_bone(db.skeleton);
 }
 
 Clip range_clip(const MotionDatabase& db, int range) {

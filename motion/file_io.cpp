@@ -89,6 +89,35 @@ std::vector<std::string> StagedDirectory::commit() {
   return out;
 }
 
+void put_vec3s(BinaryWriter& w, const std::vector<Vec3>& v) {
+  for (const Vec3& x : v) {
+    w.put(x.x());
+    w.put(x.y());
+    w.put(x.z());
+  }
+}
+
+void put_quats_wxyz(BinaryWriter& w, const std::vector<Quat>& v) {
+  for (const Quat& q : v) {
+    w.put(q.w());
+    w.put(q.x());
+    w.put(q.y());
+    w.put(q.z());
+  }
+}
+
+std::vector<Vec3> vec3s_from_floats(const std::vector<float>& raw) {
+  std::vector<Vec3> out(raw.size() / 3);
+  for (size_t i = 0; i < out.size(); ++i) out[i] = Vec3(raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]);
+  return out;
+}
+
+std::vector<Quat> quats_from_wxyz(const std::vector<float>& raw) {
+  std::vector<Quat> out(raw.size() / 4);
+  for (size_t i = 0; i < out.size(); ++i) out[i] = Quat(raw[4 * i], raw[4 * i + 1], raw[4 * i + 2], raw[4 * i + 3]);
+  return out;
+}
+
 uint32_t crc32(const void* data, size_t size, uint32_t crc) {
   static const std::array<uint32_t, 256> kTable = [] {
     std::array<uint32_t, 256> t{};

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "motion/error.h"
+#include "motion/math.h"
 
 namespace trajaug {
 
@@ -112,5 +113,12 @@ class BinaryReader {
   size_t pos_ = 0;
   std::string source_;
 };
+
+// Vectors as float triples and quaternions as w, x, y, z (every format of ours
+// and Holden's; Eigen's coeffs() order is x, y, z, w).
+void put_vec3s(BinaryWriter& w, const std::vector<Vec3>& v);
+void put_quats_wxyz(BinaryWriter& w, const std::vector<Quat>& v);
+std::vector<Vec3> vec3s_from_floats(const std::vector<float>& raw);  // raw.size() / 3 vectors
+std::vector<Quat> quats_from_wxyz(const std::vector<float>& raw);     // raw.size() / 4 quaternions
 
 }  // namespace trajaug

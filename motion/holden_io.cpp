@@ -15,24 +15,6 @@ constexpr int64_t kMaxFile = int64_t{16} << 30;
 constexpr uint32_t kMaxBones = 4096;
 constexpr float kRadToDeg = 57.29577951308232f;
 
-void put_vec3s(BinaryWriter& w, const std::vector<Vec3>& v) {
-  for (const Vec3& x : v) {
-    w.put(x.x());
-    w.put(x.y());
-    w.put(x.z());
-  }
-}
-
-// The reference's quat struct is laid out w, x, y, z (Eigen's coeffs() is x, y, z, w).
-void put_quats(BinaryWriter& w, const std::vector<Quat>& v) {
-  for (const Quat& q : v) {
-    w.put(q.w());
-    w.put(q.x());
-    w.put(q.y());
-    w.put(q.z());
-  }
-}
-
 // Reads one `uint32 F, uint32 B, float32[F*B*dims]` block; the first block fixes
 // F and B (passed as 0) and every later one must repeat them.
 std::vector<float> get_block(BinaryReader& r, uint32_t& frames, uint32_t& bones, int dims, const char* what) {
@@ -56,18 +38,6 @@ std::vector<float> get_block(BinaryReader& r, uint32_t& frames, uint32_t& bones,
     }
   }
   return raw;
-}
-
-std::vector<Vec3> to_vec3s(const std::vector<float>& raw) {
-  std::vector<Vec3> out(raw.size() / 3);
-  for (size_t i = 0; i < out.size(); ++i) out[i] = Vec3(raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]);
-  return out;
-}
-
-std::vector<Quat> to_quats(const std::vector<float>& raw) {
-  std::vector<Quat> out(raw.size() / 4);
-  for (size_t i = 0; i < out.size(); ++i) out[i] = Quat(raw[4 * i], raw[4 * i + 1], raw[4 * i + 2], raw[4 * i + 3]);
-  return out;
 }
 
 std::vector<int32_t> get_int_array(BinaryReader& r, uint32_t max_count, const char* what) {
@@ -98,7 +68,7 @@ void save_holden_database(const std::string& path, const MotionDatabase& db) {
   put_vec3s(w, db.bone_velocities);
   w.put(nf);
   w.put(nb);
-  put_quats(w, db.bone_rotations);
+  put_quats_wxyz(w, db.bone_rotations);
   w.put(nf);
   w.put(nb);
   put_vec3s(w, db.bone_angular_velocities);
@@ -171,10 +141,10 @@ MotionDatabase load_holden_database(const std::string& path, const std::vector<s
   db.fps = fps;
   db.num_frames = static_cast<int>(nf);
   db.num_bones = static_cast<int>(nb);
-  db.bone_positions = to_vec3s(pos);
-  db.bone_velocities = to_vec3s(vel);
-  db.bone_rotations = to_quats(rot);
-  db.bone_angular_velocities = to_vec3s(angvel);
+  db.bone_positions = vec3s_from_floats(pos);
+  db.bone_velocities = vec3s_from_floats(vel);
+  db.bone_rotations = quats_from_wxyz(rot);
+  db.bone_angular_velocities = vec3s_from_floats(angvel);
   db.contacts = std::move(contacts);
 
   // The file has no rest pose: frame 0's local positions are the best offsets
@@ -189,30 +159,13 @@ MotionDatabase load_holden_database(const std::string& path, const std::vector<s
   if (profile) {
     // The profile names capture joints, so apply it to the capture skeleton
     // (bone 0 dropped) and shift its indices up, as build_clip_database does.
-    Skeleton cap;
-    for (uint32_t j = 1; j < nb; ++j) {
-      cap.names.push_back(s.names[j]);
-      cap.parents.push_back(s.parents[j] == 0 ? -1 : s.parents[j] - 1);
-      cap.offsets.push_back(s.offsets[j]);
-    }
+    Skeleton cap = drop_root_bone(s);
     try {
       profile->apply(cap);
     } catch (const Error& e) {
       fail("{}: {}", path, e.what());
     }
-    auto shift = [](int j) { return j < 0 ? -1 : j + 1; };
-    s.roles = cap.roles;
-    s.roles.hips = shift(cap.roles.hips);
-    s.roles.root_position = shift(cap.roles.root_position);
-    s.roles.root_direction = shift(cap.roles.root_direction);
-    s.roles.left_foot = shift(cap.roles.left_foot);
-    s.roles.right_foot = shift(cap.roles.right_foot);
-    s.roles.left_toe = shift(cap.roles.left_toe);
-    s.roles.right_toe = shift(cap.roles.right_toe);
-    for (auto& c : s.roles.contacts) c.joint = shift(c.joint);
-    s.mirror.assign(nb, 0);
-    for (uint32_t j = 0; j + 1 < nb; ++j) s.mirror[j + 1] = cap.mirror[j] + 1;
-    s.mirror_local_flip = cap.mirror_local_flip;
+    s = add_root_bone(cap, s.names[0]);
     db.contact_bones = s.detect_contact_joints();
     if (db.contact_bones.size() != nc) {
       fail("{}: the file holds contact states of {} joints but profile '{}' has {} detect contacts", path, nc,

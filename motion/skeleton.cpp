@@ -76,6 +76,56 @@ void Skeleton::validate() const {
   }
 }
 
+namespace {
+// Every joint index a skeleton's roles hold, for shifting them together.
+std::vector<int*> role_indices(SkeletonRoles& r) {
+  return {&r.hips, &r.root_position, &r.root_direction, &r.left_foot, &r.right_foot, &r.left_toe, &r.right_toe};
+}
+}  // namespace
+
+Skeleton add_root_bone(const Skeleton& c, const std::string& name) {
+  auto up = [](int j) { return j < 0 ? -1 : j + 1; };
+  Skeleton s;
+  s.names.push_back(name);
+  s.parents.push_back(-1);
+  s.offsets.push_back(Vec3::Zero());
+  for (int j = 0; j < c.num_bones(); ++j) {
+    s.names.push_back(c.names[j]);
+    s.parents.push_back(c.parents[j] < 0 ? 0 : c.parents[j] + 1);
+    s.offsets.push_back(c.offsets[j]);
+  }
+  s.roles = c.roles;
+  for (int* idx : role_indices(s.roles)) *idx = up(*idx);
+  for (auto& ct : s.roles.contacts) ct.joint = up(ct.joint);
+  s.mirror.push_back(0);
+  for (int j = 0; j < c.num_bones(); ++j) s.mirror.push_back(c.mirror.empty() ? j + 1 : c.mirror[j] + 1);
+  s.mirror_local_flip = c.mirror_local_flip;
+  return s;
+}
+
+Skeleton drop_root_bone(const Skeleton& d) {
+  auto down = [](int j) { return j <= 0 ? -1 : j - 1; };
+  Skeleton s;
+  for (int j = 1; j < d.num_bones(); ++j) {
+    s.names.push_back(d.names[j]);
+    s.parents.push_back(down(d.parents[j]));
+    s.offsets.push_back(d.offsets[j]);
+  }
+  s.roles = d.roles;
+  for (int* idx : role_indices(s.roles)) *idx = down(*idx);
+  s.roles.contacts.clear();
+  for (ContactJoint c : d.roles.contacts) {
+    if (c.joint <= 0) continue;  // the root bone has no place in the capture skeleton
+    c.joint -= 1;
+    s.roles.contacts.push_back(c);
+  }
+  if (!d.mirror.empty()) {
+    for (int j = 1; j < d.num_bones(); ++j) s.mirror.push_back(down(d.mirror[j]));
+  }
+  s.mirror_local_flip = d.mirror_local_flip;
+  return s;
+}
+
 std::vector<int> Skeleton::detect_contact_joints() const {
   std::vector<int> out;
   for (const auto& c : roles.contacts) {

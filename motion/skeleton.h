@@ -49,4 +49,13 @@ struct Skeleton {
   std::vector<int> detect_contact_joints() const;
 };
 
+// The database skeleton of a capture skeleton: a root bone `name` (zero offset)
+// becomes bone 0, every capture index (parents, roles, contacts, mirror map)
+// moves up by one and the capture's roots hang under it. Bone 0 is its own
+// mirror; a capture without a mirror map gets the identity.
+Skeleton add_root_bone(const Skeleton& capture, const std::string& name);
+// The inverse: bone 0 dropped, indices down by one, references to bone 0 become
+// -1 (a contact on it is dropped), an empty mirror map stays empty.
+Skeleton drop_root_bone(const Skeleton& skeleton);
+
 }  // namespace trajaug

@@ -13,34 +13,15 @@ constexpr char kMagic[4] = {'T', 'A', 'D', 'B'};
 constexpr size_t kHeader = 16;
 constexpr int64_t kMaxFile = int64_t{16} << 30;
 
-void put_vec3s(BinaryWriter& w, const std::vector<Vec3>& v) {
-  for (const Vec3& x : v) {
-    w.put(x.x());
-    w.put(x.y());
-    w.put(x.z());
-  }
-}
-void put_quats(BinaryWriter& w, const std::vector<Quat>& v) {
-  for (const Quat& q : v) {
-    w.put(q.w());
-    w.put(q.x());
-    w.put(q.y());
-    w.put(q.z());
-  }
-}
 std::vector<Vec3> get_vec3s(BinaryReader& r, size_t n, const char* what) {
   std::vector<float> raw;
   r.get_array(raw, n * 3, what);
-  std::vector<Vec3> out(n);
-  for (size_t i = 0; i < n; ++i) out[i] = Vec3(raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]);
-  return out;
+  return vec3s_from_floats(raw);
 }
 std::vector<Quat> get_quats(BinaryReader& r, size_t n, const char* what) {
   std::vector<float> raw;
   r.get_array(raw, n * 4, what);
-  std::vector<Quat> out(n);
-  for (size_t i = 0; i < n; ++i) out[i] = Quat(raw[4 * i], raw[4 * i + 1], raw[4 * i + 2], raw[4 * i + 3]);
-  return out;
+  return quats_from_wxyz(raw);
 }
 }  // namespace
 
@@ -73,7 +54,7 @@ std::vector<uint8_t> serialize_tadb(const MotionDatabase& db) {
   for (int m : s.mirror) w.put<int32_t>(m);
   put_vec3s(w, {s.mirror_local_flip});
   put_vec3s(w, db.bone_positions);
-  put_quats(w, db.bone_rotations);
+  put_quats_wxyz(w, db.bone_rotations);
   put_vec3s(w, db.bone_velocities);
   put_vec3s(w, db.bone_angular_velocities);
   w.put<uint32_t>(static_cast<uint32_t>(db.contact_bones.size()));

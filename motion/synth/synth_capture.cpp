@@ -163,6 +163,12 @@ SynthCapture generate_capture(const SynthOptions& o) {
   return cap;
 }
 
+MotionDatabase capture_database(const SynthCapture& capture, const ImportOptions& options) {
+  std::vector<Clip> clips;
+  for (const SynthTake& t : capture.takes) clips.push_back(t.clip);
+  return build_database(capture.skeleton, SkeletonProfile::load("lafan1"), clips, options);
+}
+
 void write_capture(const SynthCapture& cap, const std::string& dir) {
   StagedDirectory staged(dir);  // all takes appear together or none does
   for (const SynthTake& take : cap.takes) {

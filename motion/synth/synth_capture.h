@@ -15,6 +15,7 @@
 
 #include "motion/clip.h"
 #include "motion/database.h"
+#include "motion/database_builder.h"
 #include "motion/skeleton.h"
 
 namespace trajaug {
@@ -56,6 +57,10 @@ struct SynthCapture {
 Skeleton lafan1_skeleton();
 
 SynthCapture generate_capture(const SynthOptions& options);
+
+// The capture imported with the `lafan1` profile straight from memory: the same
+// database `synth-capture` + `import` give (BVH text rounding aside).
+MotionDatabase capture_database(const SynthCapture& capture, const ImportOptions& options);
 
 // Writes TAKE.bvh (centimetres, ZYX, 30 Hz) per take and TAKE.contacts.csv with
 // the ground-truth toe contacts, into `dir` (created if missing).

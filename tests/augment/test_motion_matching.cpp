@@ -21,13 +21,10 @@ const MotionDatabase& source() {
     o.seed = 11;
     o.minutes = 2.0;
     o.standing_take_s = 8.0;
-    const SynthCapture cap = generate_capture(o);
-    std::vector<Clip> clips;
-    for (const auto& t : cap.takes) clips.push_back(t.clip);
     ImportOptions opt;
     opt.mirror = true;
     opt.threads = 2;
-    return build_database(cap.skeleton, SkeletonProfile::load("lafan1"), clips, opt);
+    return capture_database(generate_capture(o), opt);
   }();
   return db;
 }

@@ -17,12 +17,10 @@ const MotionDatabase& small_source() {
     o.seed = 21;
     o.minutes = 1.5;
     o.standing_take_s = 8.0;
-    const SynthCapture cap = generate_capture(o);
-    std::vector<Clip> clips;
-    for (const auto& t : cap.takes) clips.push_back(t.clip);
     ImportOptions opt;
     opt.mirror = true;
-    return build_database(cap.skeleton, SkeletonProfile::load("lafan1"), clips, opt);
+    opt.threads = 2;
+    return capture_database(generate_capture(o), opt);
   }();
   return db;
 }
@@ -77,13 +75,10 @@ TEST(Augment, SizesRangesAndLabels) {
 // 1.5-minute source the matches are poorer and the ratio is ~3.3.
 TEST(Augment, FootSkatingStaysWithinTwiceTheSource) {
   SynthOptions so;  // the defaults: 8 minutes, seed 1, as configs/quick.yaml
-  const SynthCapture cap = generate_capture(so);
-  std::vector<Clip> clips;
-  for (const auto& t : cap.takes) clips.push_back(t.clip);
   ImportOptions io;
   io.mirror = true;
   io.threads = 2;
-  const MotionDatabase src = build_database(cap.skeleton, SkeletonProfile::load("lafan1"), clips, io);
+  const MotionDatabase src = capture_database(generate_capture(so), io);
   AugmentOptions o;
   o.size_multiplier = 1.0;
   o.include_original = false;

@@ -13,19 +13,7 @@ namespace {
 const std::string kRef = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm";
 
 // Simulation bone + the 22 LaFAN1 joints: the reference nets' bone order.
-Skeleton reference_skeleton() {
-  const Skeleton lafan = lafan1_skeleton();
-  Skeleton s;
-  s.names.push_back("Simulation");
-  s.parents.push_back(-1);
-  s.offsets.push_back(Vec3::Zero());
-  for (int j = 0; j < lafan.num_bones(); ++j) {
-    s.names.push_back(lafan.names[j]);
-    s.parents.push_back(lafan.parents[j] < 0 ? 0 : lafan.parents[j] + 1);
-    s.offsets.push_back(lafan.offsets[j]);
-  }
-  return s;
-}
+Skeleton reference_skeleton() { return add_root_bone(lafan1_skeleton(), "Simulation"); }
 
 TEST(LmmController, ReferenceNetsSteeredByTheRecordingKeepTheSkeleton) {
   const LmmNets nets = load_lmm_nets(kRef);

@@ -558,3 +558,28 @@ TEST(ImportLabels, IdleSpansKeepNoDirection) {
 
 }  // namespace
 }  // namespace trajaug
+
+namespace trajaug {
+namespace {
+
+TEST(Skeleton, AddAndDropRootBoneAreInverses) {
+  Skeleton cap = bvh_skeleton(read_bvh(xia_path("neutral_01_000")), 0.056444f);
+  SkeletonProfile::load("cmu").apply(cap);
+  const Skeleton db = add_root_bone(cap, "Simulation");
+  EXPECT_NO_THROW(db.validate());
+  EXPECT_EQ(db.names[0], "Simulation");
+  EXPECT_EQ(db.parents[1], 0);
+  EXPECT_EQ(db.roles.hips, cap.roles.hips + 1);
+  EXPECT_EQ(db.mirror[0], 0);
+  EXPECT_EQ(db.mirror[cap.find("LeftFoot") + 1], cap.find("RightFoot") + 1);
+  const Skeleton back = drop_root_bone(db);
+  EXPECT_EQ(back.names, cap.names);
+  EXPECT_EQ(back.parents, cap.parents);
+  EXPECT_EQ(back.mirror, cap.mirror);
+  EXPECT_EQ(back.roles.left_toe, cap.roles.left_toe);
+  ASSERT_EQ(back.roles.contacts.size(), cap.roles.contacts.size());
+  EXPECT_EQ(back.roles.contacts[0].joint, cap.roles.contacts[0].joint);
+}
+
+}  // namespace
+}  // namespace trajaug
