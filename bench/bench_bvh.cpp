@@ -12,16 +12,17 @@
 #include <string>
 
 #include "motion/bvh.h"
+#include "motion/synth/synth_capture.h"
 
 namespace trajaug {
 namespace {
 
 constexpr int kJoints = 22;
-constexpr const char* kNames[kJoints] = {
-    "Hips",         "LeftUpLeg", "LeftLeg",     "LeftFoot", "LeftToe",       "RightUpLeg", "RightLeg", "RightFoot",
-    "RightToe",     "Spine",     "Spine1",      "Spine2",   "Neck",          "Head",       "LeftShoulder",
-    "LeftArm",      "LeftForeArm", "LeftHand",  "RightShoulder", "RightArm", "RightForeArm", "RightHand"};
-constexpr int kParents[kJoints] = {-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 12, 11, 14, 15, 16, 11, 18, 19, 20};
+// The LaFAN1 names and hierarchy, as the procedural capture uses them.
+const Skeleton& lafan() {
+  static const Skeleton s = lafan1_skeleton();
+  return s;
+}
 
 // LaFAN1 layout: root "Xposition Yposition Zposition Zrotation Yrotation
 // Xrotation", every other joint "Zrotation Yrotation Xrotation", cm and degrees.
@@ -30,11 +31,11 @@ BvhFile lafan_like(int frames, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> off(-30.0f, 30.0f), pos(-500.0f, 500.0f), ang(-180.0f, 180.0f);
   std::vector<bool> has_child(kJoints, false);
-  for (int j = 1; j < kJoints; ++j) has_child[kParents[j]] = true;
+  for (int j = 1; j < kJoints; ++j) has_child[lafan().parents[j]] = true;
   for (int j = 0; j < kJoints; ++j) {
     BvhJoint jt;
-    jt.name = kNames[j];
-    jt.parent = kParents[j];
+    jt.name = lafan().names[j];
+    jt.parent = lafan().parents[j];
     jt.offset = Vec3(off(rng), off(rng), off(rng));
     if (j == 0) jt.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition};
     jt.channels.insert(jt.channels.end(), {BvhChannel::kZrotation, BvhChannel::kYrotation, BvhChannel::kXrotation});

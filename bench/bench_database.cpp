@@ -19,16 +19,17 @@
 #include "motion/database_builder.h"
 #include "motion/skeleton.h"
 #include "motion/skeleton_profile.h"
+#include "motion/synth/synth_capture.h"
 
 namespace trajaug {
 namespace {
 
 constexpr int kJoints = 22;
-constexpr const char* kNames[kJoints] = {
-    "Hips",         "LeftUpLeg", "LeftLeg",     "LeftFoot", "LeftToe",       "RightUpLeg", "RightLeg", "RightFoot",
-    "RightToe",     "Spine",     "Spine1",      "Spine2",   "Neck",          "Head",       "LeftShoulder",
-    "LeftArm",      "LeftForeArm", "LeftHand",  "RightShoulder", "RightArm", "RightForeArm", "RightHand"};
-constexpr int kParents[kJoints] = {-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 12, 11, 14, 15, 16, 11, 18, 19, 20};
+// The LaFAN1 names and hierarchy, as the procedural capture uses them.
+const Skeleton& lafan() {
+  static const Skeleton s = lafan1_skeleton();
+  return s;
+}
 // Rest offsets in metres in a world-aligned rest frame (Y up, +Z forward);
 // right = left with X negated so the mirror map fits.
 const float kWorldOffsets[kJoints][3] = {
@@ -46,8 +47,8 @@ const Quat kRestToLocal = Quat(Eigen::AngleAxisf(-1.5707963f, Vec3::UnitX()));
 Skeleton lafan_like_skeleton() {
   Skeleton s;
   for (int j = 0; j < kJoints; ++j) {
-    s.names.push_back(kNames[j]);
-    s.parents.push_back(kParents[j]);
+    s.names.push_back(lafan().names[j]);
+    s.parents.push_back(lafan().parents[j]);
     s.offsets.push_back(kRestToLocal * Vec3(kWorldOffsets[j][0], kWorldOffsets[j][1], kWorldOffsets[j][2]));
   }
   SkeletonProfile::load("lafan1").apply(s);
