@@ -22,6 +22,7 @@
 #include "motion/synth/synth_capture.h"
 #include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
+#include "train/lmm_trainer.h"
 
 namespace trajaug {
 
@@ -48,8 +49,9 @@ AugmentOptions augment_options(const YamlMap& m) {
 YamlMap load_config(const std::string& path) {
   if (path.empty()) return YamlMap::load_string("{}", "(no config)");
   YamlMap m = YamlMap::load_file(path);
-  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment"});
+  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm"});
   ImportOptions::from_yaml(m.map("import"), ImportOptions{});
+  LmmTrainOptions::from_yaml(m.map("lmm"), LmmTrainOptions{});
   SynthOptions::from_yaml(m.map("synth"), SynthOptions{});
   augment_options(m);
   return m;
@@ -144,6 +146,19 @@ int run_cli(int argc, char** argv) {
   auto* o_bvh = exp->add_option("--bvh", exp_bvh, "output directory for one BVH per range");
   auto* o_holden = exp->add_option("--holden", exp_holden, "output database.bin (Motion-Matching layout)");
   o_bvh->excludes(o_holden);
+
+  // train lmm
+  auto* train = app.add_subcommand("train", "train the neural controllers' networks");
+  train->require_subcommand(1);
+  auto* train_lmm_cmd = train->add_subcommand("lmm", "train the four Learned Motion Matching networks");
+  std::string tl_db, tl_out;
+  std::vector<std::string> tl_only;
+  bool tl_resume = false;
+  train_lmm_cmd->add_option("--db", tl_db, ".tadb database")->required()->check(CLI::ExistingFile);
+  train_lmm_cmd->add_option("--out", tl_out, "output directory (nets, checkpoints, loss logs)")->required();
+  train_lmm_cmd->add_option("--only", tl_only, "train only these: decompressor, stepper, projector")
+      ->check(CLI::IsMember({"decompressor", "stepper", "projector"}));
+  train_lmm_cmd->add_flag("--resume", tl_resume, "continue from the checkpoints in --out");
 
   try {
     app.parse(argc, argv);
@@ -252,6 +267,24 @@ int run_cli(int argc, char** argv) {
           write_coverage_density_csv(cov_out + "/" + name + ".coverage_density.csv", r);
         }
       }
+    } else if (*train_lmm_cmd) {
+#ifdef TRAJAUG_HAVE_TORCH
+      LmmTrainOptions lo = LmmTrainOptions::from_yaml(config.map("lmm"), LmmTrainOptions{});
+      // One thread unless asked: 2 threads are slower than 1 for these sizes here.
+      lo.threads = g.threads > 0 ? g.threads : 1;
+      std::vector<LmmNetwork> only;
+      for (const std::string& n : tl_only) only.push_back(parse_lmm_network(n, "--only"));
+      const MotionDatabase db = load_tadb(tl_db);
+      const auto reports = train_lmm(db, lo, tl_out, only, tl_resume);
+      std::cout << fmt::format("{:<14} {:>10} {:>10} {:>12} {:>12}\n", "network", "iterations", "ms/it", "first loss",
+                               "final loss");
+      for (const LmmTrainReport& r : reports) {
+        std::cout << fmt::format("{:<14} {:>10} {:>10.2f} {:>12.4g} {:>12.4g}\n", lmm_network_name(r.network),
+                                 r.iterations, r.ms_per_iteration, r.first_loss, r.final_loss);
+      }
+#else
+      fail("train lmm: this build has no LibTorch (configure with -DTRAJAUG_WITH_TORCH=ON)");
+#endif
     } else if (*info) {
       std::cout << describe_file(info_path, info_profile);
     } else if (*exp) {

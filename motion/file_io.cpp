@@ -134,4 +134,38 @@ uint32_t crc32(const void* data, size_t size, uint32_t crc) {
   return ~crc;
 }
 
+void write_framed_file(const std::string& path, const char magic[4], uint32_t version, const std::vector<uint8_t>& body) {
+  BinaryWriter w;
+  w.put_bytes(magic, 4);
+  w.put<uint32_t>(version);
+  w.put<uint64_t>(body.size());
+  w.put_bytes(body.data(), body.size());
+  w.put<uint32_t>(crc32(w.bytes().data(), w.bytes().size()));
+  write_file_atomic(path, w.bytes().data(), w.bytes().size());
+}
+
+std::vector<uint8_t> read_framed_file(const std::string& path, const char magic[4], const char* what,
+                                      uint32_t min_version, uint32_t max_version, uint32_t* version,
+                                      int64_t max_bytes) {
+  constexpr size_t kHeader = 16;
+  std::vector<uint8_t> bytes = read_binary_file(path, max_bytes);
+  if (bytes.size() < kHeader + 4) fail("{}: truncated: {} bytes is shorter than a {} header", path, bytes.size(), what);
+  if (std::memcmp(bytes.data(), magic, 4) != 0) fail("{}: not a {} (magic '{}' missing)", path, what, std::string(magic, 4));
+  uint32_t v;
+  uint64_t body;
+  std::memcpy(&v, bytes.data() + 4, 4);
+  std::memcpy(&body, bytes.data() + 8, 8);
+  if (v < min_version || v > max_version) {
+    fail("{}: {} format version {}, this build reads versions {} to {}", path, what, v, min_version, max_version);
+  }
+  if (body != bytes.size() - kHeader - 4) {
+    fail("{}: truncated or padded: header says {} body bytes, the file holds {}", path, body, bytes.size() - kHeader - 4);
+  }
+  uint32_t stored;
+  std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
+  if (stored != crc32(bytes.data(), bytes.size() - 4)) fail("{}: corrupt: CRC-32 mismatch", path);
+  if (version) *version = v;
+  return std::vector<uint8_t>(bytes.begin() + kHeader, bytes.end() - 4);
+}
+
 }  // namespace trajaug

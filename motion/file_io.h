@@ -114,6 +114,15 @@ class BinaryReader {
   std::string source_;
 };
 
+// The framing of our own binary formats: char[4] magic, uint32 version,
+// uint64 body size, the body, uint32 CRC-32 of every byte before it; written
+// atomically. The reader checks all four and names the file and the fault;
+// it returns the body and its version (one of `min_version`..`max_version`).
+void write_framed_file(const std::string& path, const char magic[4], uint32_t version, const std::vector<uint8_t>& body);
+std::vector<uint8_t> read_framed_file(const std::string& path, const char magic[4], const char* what,
+                                      uint32_t min_version, uint32_t max_version, uint32_t* version,
+                                      int64_t max_bytes);
+
 // Vectors as float triples and quaternions as w, x, y, z (every format of ours
 // and Holden's; Eigen's coeffs() order is x, y, z, w).
 void put_vec3s(BinaryWriter& w, const std::vector<Vec3>& v);

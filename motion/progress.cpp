@@ -44,6 +44,16 @@ void Progress::add(int64_t n) {
   }
 }
 
+void Progress::set_detail(std::string detail) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  detail_ = std::move(detail);
+}
+
+void Progress::set_done(int64_t done) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  done_ = first_ = done;
+}
+
 void Progress::finish() {
   std::lock_guard<std::mutex> lock(mutex_);
   if (finished_) return;
@@ -55,16 +65,17 @@ void Progress::report(bool final_line) {
   if (!g_enabled) return;
   drawn_ = true;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double rate = elapsed > 0.0 ? done_ / elapsed : 0.0;
+  const double rate = elapsed > 0.0 ? (done_ - first_) / elapsed : 0.0;
   const double eta = rate > 0.0 ? (total_ - done_) / rate : -1.0;
   const double pct = total_ > 0 ? 100.0 * done_ / total_ : 100.0;
   const std::string line = fmt::format("{}: {}/{} {} ({:.0f}%), {:.1f} {}/s, {} {}", stage_, done_, total_, unit_, pct,
                                        rate, unit_, final_line ? "took" : "ETA",
                                        clock_text(final_line ? elapsed : eta));
+  const std::string full = detail_.empty() ? line : line + ", " + detail_;
   if (tty_) {
-    std::fprintf(stderr, "\r\033[K%s%s", line.c_str(), final_line ? "\n" : "");
+    std::fprintf(stderr, "\r\033[K%s%s", full.c_str(), final_line ? "\n" : "");
   } else {
-    std::fprintf(stderr, "[progress] %s\n", line.c_str());
+    std::fprintf(stderr, "[progress] %s\n", full.c_str());
   }
   std::fflush(stderr);
 }

@@ -16,6 +16,10 @@ class Progress {
   Progress(std::string stage, int64_t total, std::string unit, double log_interval_s = 10.0);
   ~Progress();  // abandoned (an error): ends a drawn tty line, reports nothing
   void add(int64_t n = 1);
+  // Text shown after the count (e.g. the current loss terms).
+  void set_detail(std::string detail);
+  // Starts the count at `done` (a resumed run); the rate counts from here.
+  void set_done(int64_t done);
   void finish();
   // Process-wide switch (tests and --log-level off silence it).
   static void set_enabled(bool enabled);
@@ -23,8 +27,8 @@ class Progress {
  private:
   void report(bool final_line);
 
-  std::string stage_, unit_;
-  int64_t total_, done_ = 0;
+  std::string stage_, unit_, detail_;
+  int64_t total_, done_ = 0, first_ = 0;
   double interval_s_;
   bool tty_, finished_ = false, drawn_ = false;
   std::chrono::steady_clock::time_point start_, last_;

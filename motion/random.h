@@ -4,8 +4,11 @@
 // bit-for-bit by the standard, the std:: distributions are not, so the uniform
 // draws are made here and the same seed gives the same bytes on any library.
 
+#include <cmath>
 #include <cstdint>
 #include <random>
+#include <sstream>
+#include <string>
 
 namespace trajaug {
 
@@ -17,6 +20,28 @@ class Random {
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   int index(int n) { return static_cast<int>(uniform() * n) % n; }
   bool chance(double p) { return uniform() < p; }
+  // Standard normal (Box-Muller on two uniforms; no cached second value, so
+  // the state is the engine's alone).
+  double normal() {
+    const double u1 = 1.0 - uniform();  // (0, 1]
+    const double u2 = uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  }
+  // The engine state in the standard's portable text form (for checkpoints).
+  std::string state() const {
+    std::ostringstream out;
+    out << engine_;
+    return out.str();
+  }
+  // Returns false (and leaves the engine alone) when `s` is not such a state.
+  bool set_state(const std::string& s) {
+    std::istringstream in(s);
+    std::mt19937_64 e;
+    in >> e;
+    if (in.fail()) return false;
+    engine_ = e;
+    return true;
+  }
 
  private:
   std::mt19937_64 engine_;

@@ -1,0 +1,35 @@
+#pragma once
+// The shapes of the four Learned Motion Matching networks (LibTorch-free, so
+// configs are checked in every build). Layer widths per network, and the
+// input/output sizes that follow from the database:
+//   compressor   [local pos, 6-D rot, vel, ang vel; the same in character
+//                 space] of bones 1.., root local velocity and angular
+//                 velocity, contacts  ->  latent          (ELU)
+//   decompressor [features, latent] -> [local pos, 6-D rot, vel, ang vel of
+//                 bones 1.., root velocity, root angular velocity, contacts]
+//   stepper      [features, latent] -> d[features, latent]/dt
+//   projector    features -> [features, latent]             (ReLU)
+
+#include <string>
+#include <vector>
+
+namespace trajaug {
+
+struct LmmArchitecture {
+  std::vector<int> compressor, decompressor, stepper, projector;  // hidden widths
+  int latent = 32;
+  // `paper`: compressor 5, decompressor 3, stepper 4, projector 6 hidden
+  // layers (DESIGN.md); `holden`: the shipped reference nets (decompressor 1,
+  // stepper 2, projector 4; compressor 5 as the reference script). Throws on
+  // an unknown name.
+  static LmmArchitecture preset(const std::string& name, int width = 512);
+};
+
+struct LmmSizes {
+  int features = 27, latent = 32, bones = 23, contacts = 2;  // bones include the simulation bone
+  int state() const { return features + latent; }
+  int compressor_inputs() const { return (bones - 1) * 30 + 6 + contacts; }
+  int decompressor_outputs() const { return (bones - 1) * 15 + 6 + contacts; }
+};
+
+}  // namespace trajaug

@@ -1,0 +1,683 @@
+// train_lmm(): the Learned Motion Matching training loops in LibTorch
+// (declared in train/lmm_trainer.h; losses in docs/TRAINING.md).
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include "augment/feature_search.h"
+#include "augment/features.h"
+#include "models/nnet.h"
+#include "models/torch/lmm_modules.h"
+#include "motion/error.h"
+#include "motion/file_io.h"
+#include "motion/progress.h"
+#include "motion/random.h"
+#include "train/checkpoint.h"
+#include "train/lmm_trainer.h"
+#include "train/torch/flat_parameters.h"
+
+namespace trajaug {
+
+namespace {
+
+using torch::Tensor;
+
+// Per-frame training data. Column blocks of Y (per frame), in order: local
+// positions, 6-D rotations, velocities, angular velocities of bones 1..; the
+// same four in character space (the simulation bone's frame, so the data is
+// invariant to where a clip stands and faces); the root's local velocity and
+// angular velocity; contacts: together the compressor's input. Then the
+// character-space rotation matrices (for the character-space rotation loss).
+struct LmmData {
+  LmmSizes sizes;
+  int nb = 0;  // bones - 1
+  float dt = 1.0f / 60.0f;
+  std::vector<int> parents;
+  int o_lpos = 0, o_ltxy = 0, o_lvel = 0, o_lang = 0, o_cpos = 0, o_ctxy = 0, o_cvel = 0, o_cang = 0;
+  int o_rvel = 0, o_rang = 0, o_con = 0, o_cxfm = 0, cols = 0;
+  std::vector<float> y;  // [frames * cols]
+  FeatureMatrix features;
+  int frames = 0;
+  std::vector<ClipRange> ranges;
+  uint32_t fingerprint = 0;
+  Tensor Y, X;  // views of y and features.values
+
+  // First frames of every window of `w` frames inside one range.
+  std::vector<int> window_starts(int w) const {
+    std::vector<int> s;
+    for (const ClipRange& r : ranges) {
+      for (int f = r.start; f + w <= r.stop; ++f) s.push_back(f);
+    }
+    return s;
+  }
+};
+
+LmmData build_data(const MotionDatabase& db, int latent) {
+  db.validate();
+  LmmData d;
+  const int J = db.num_bones;
+  if (J < 2) fail("lmm: the database has {} bones; it needs the simulation bone and at least one more", J);
+  if (db.num_contacts() != 2) {
+    fail("lmm: the database has {} contact joints; the LMM runtime needs 2 (left and right toe)", db.num_contacts());
+  }
+  d.sizes = LmmSizes{27, latent, J, 2};
+  d.nb = J - 1;
+  d.dt = 1.0f / db.fps;
+  d.parents = db.skeleton.parents;
+  for (int j = 1; j < J; ++j) {
+    if (d.parents[j] < 0 || d.parents[j] >= j) fail("lmm: bone {} has parent {}; parents must precede children", j, d.parents[j]);
+  }
+  d.frames = db.num_frames;
+  d.ranges = db.ranges;
+  const int nb = d.nb;
+  int c = 0;
+  auto block = [&c](int n) { const int o = c; c += n; return o; };
+  d.o_lpos = block(3 * nb);
+  d.o_ltxy = block(6 * nb);
+  d.o_lvel = block(3 * nb);
+  d.o_lang = block(3 * nb);
+  d.o_cpos = block(3 * nb);
+  d.o_ctxy = block(6 * nb);
+  d.o_cvel = block(3 * nb);
+  d.o_cang = block(3 * nb);
+  d.o_rvel = block(3);
+  d.o_rang = block(3);
+  d.o_con = block(2);
+  d.o_cxfm = block(9 * nb);
+  d.cols = c;
+  d.y.assign(static_cast<size_t>(d.frames) * d.cols, 0.0f);
+  std::vector<Mat3> R(J);
+  std::vector<Vec3> P(J), V(J), A(J);
+  for (int f = 0; f < d.frames; ++f) {
+    float* row = d.y.data() + static_cast<size_t>(f) * d.cols;
+    const Quat q0 = db.bone_rotations[db.index(f, 0)];
+    const Vec3 rvel = q0.conjugate() * db.bone_velocities[db.index(f, 0)];
+    const Vec3 rang = q0.conjugate() * db.bone_angular_velocities[db.index(f, 0)];
+    R[0] = Mat3::Identity();
+    P[0] = Vec3::Zero();
+    V[0] = rvel;
+    A[0] = rang;
+    for (int j = 1; j < J; ++j) {
+      const size_t i = db.index(f, j);
+      const int p = d.parents[j];
+      const Mat3 lr = db.bone_rotations[i].toRotationMatrix();
+      const Vec3& lp = db.bone_positions[i];
+      const Vec3 rp = R[p] * lp;
+      R[j] = R[p] * lr;
+      P[j] = rp + P[p];
+      V[j] = V[p] + R[p] * db.bone_velocities[i] + A[p].cross(rp);
+      A[j] = R[p] * db.bone_angular_velocities[i] + A[p];
+      const int b = j - 1;
+      for (int k = 0; k < 3; ++k) {
+        row[d.o_lpos + 3 * b + k] = lp[k];
+        row[d.o_lvel + 3 * b + k] = db.bone_velocities[i][k];
+        row[d.o_lang + 3 * b + k] = db.bone_angular_velocities[i][k];
+        row[d.o_cpos + 3 * b + k] = P[j][k];
+        row[d.o_cvel + 3 * b + k] = V[j][k];
+        row[d.o_cang + 3 * b + k] = A[j][k];
+        for (int m = 0; m < 2; ++m) {
+          // 3x2 row-major: the first two columns (the decompressor's layout).
+          row[d.o_ltxy + 6 * b + 2 * k + m] = lr(k, m);
+          row[d.o_ctxy + 6 * b + 2 * k + m] = R[j](k, m);
+        }
+        for (int m = 0; m < 3; ++m) row[d.o_cxfm + 9 * b + 3 * k + m] = R[j](k, m);
+      }
+    }
+    for (int k = 0; k < 3; ++k) {
+      row[d.o_rvel + k] = rvel[k];
+      row[d.o_rang + k] = rang[k];
+    }
+    row[d.o_con] = db.contact(f, 0) ? 1.0f : 0.0f;
+    row[d.o_con + 1] = db.contact(f, 1) ? 1.0f : 0.0f;
+  }
+  // The 27-D motion-matching features the LMM runtime queries with, under the
+  // normalisation the database stores (computed when it stores none).
+  d.features = build_features(db, FeatureSchema::defaults());
+  d.fingerprint = crc32(d.y.data(), d.y.size() * sizeof(float),
+                        crc32(d.features.values.data(), d.features.values.size() * sizeof(float)));
+  d.Y = torch::from_blob(d.y.data(), {d.frames, d.cols}, torch::kFloat32);
+  d.X = torch::from_blob(d.features.values.data(), {d.frames, d.features.dims}, torch::kFloat32);
+  return d;
+}
+
+// Column statistics in double. `mean`, `std` per column of [rows x cols] at
+// stride `stride`; group_std: the std of all elements of the block together.
+struct Stats {
+  std::vector<float> mean, std;
+  float group_std = 0.0f;
+};
+Stats column_stats(const float* data, int64_t rows, int cols, int64_t stride) {
+  std::vector<double> s(cols, 0.0), s2(cols, 0.0);
+  for (int64_t r = 0; r < rows; ++r) {
+    const float* p = data + r * stride;
+    for (int c = 0; c < cols; ++c) {
+      s[c] += p[c];
+      s2[c] += static_cast<double>(p[c]) * p[c];
+    }
+  }
+  Stats st;
+  double gs = 0.0, gs2 = 0.0;
+  for (int c = 0; c < cols; ++c) {
+    const double m = s[c] / rows;
+    st.mean.push_back(static_cast<float>(m));
+    st.std.push_back(static_cast<float>(std::sqrt(std::max(0.0, s2[c] / rows - m * m))));
+    gs += s[c];
+    gs2 += s2[c];
+  }
+  const double n = static_cast<double>(rows) * cols;
+  st.group_std = static_cast<float>(std::sqrt(std::max(0.0, gs2 / n - (gs / n) * (gs / n))));
+  return st;
+}
+
+void append(std::vector<float>& to, const std::vector<float>& from) { to.insert(to.end(), from.begin(), from.end()); }
+
+Tensor to_tensor(const std::vector<float>& v) {
+  return torch::from_blob(const_cast<float*>(v.data()), {static_cast<int64_t>(v.size())}, torch::kFloat32).clone();
+}
+
+std::vector<float> to_vector(const Tensor& t) {
+  const Tensor c = t.detach().contiguous();
+  return std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+}
+
+void set_normalisation(Mlp& net, const std::vector<float>& in_mean, const std::vector<float>& in_std,
+                       const std::vector<float>& out_mean, const std::vector<float>& out_std) {
+  torch::NoGradGuard no_grad;
+  for (float s : in_std) {
+    if (!(s > 0.0f)) fail("lmm: an input block of the training data has zero variance (a constant feature)");
+  }
+  net->input_mean.copy_(to_tensor(in_mean));
+  net->input_std.copy_(to_tensor(in_std));
+  net->output_mean.copy_(to_tensor(out_mean));
+  net->output_std.copy_(to_tensor(out_std));
+}
+
+std::vector<float> normalisation_buffers(Mlp& net) {
+  std::vector<float> v;
+  for (const Tensor* t : {&net->input_mean, &net->input_std, &net->output_mean, &net->output_std}) append(v, to_vector(*t));
+  return v;
+}
+
+// The two first columns (3x2 row-major) -> an orthonormal rotation matrix.
+Tensor xfm_from_txy(const Tensor& txy) {
+  const Tensor a = txy.select(-1, 0), b = txy.select(-1, 1);
+  auto unit = [](const Tensor& v) { return v / torch::sqrt(v.square().sum(-1, true) + 1e-12); };
+  const Tensor c2 = unit(at::linalg_cross(a, b, -1));
+  const Tensor c1 = unit(at::linalg_cross(c2, a, -1));
+  return torch::stack({unit(a), c1, c2}, -1);
+}
+
+// Forward kinematics with velocities in the simulation bone's frame (its
+// transform the identity; its velocity and angular velocity given):
+// the same recurrence as build_data's ground truth.
+struct CharacterSpace {
+  Tensor xfm, pos, vel, ang;  // [N, nb, 3, 3], [N, nb, 3] x 3
+};
+CharacterSpace fk_character(const Tensor& lxfm, const Tensor& lpos, const Tensor& lvel, const Tensor& lang,
+                            const Tensor& rvel, const Tensor& rang, const std::vector<int>& parents) {
+  const int J = static_cast<int>(parents.size());
+  const Tensor local = torch::cat({lxfm, lpos.unsqueeze(-1), lvel.unsqueeze(-1), lang.unsqueeze(-1)}, -1);  // [N,nb,3,6]
+  std::vector<Tensor> X(J), P(J), V(J), A(J);
+  for (int j = 1; j < J; ++j) {
+    const int p = parents[j];
+    const Tensor L = local.select(1, j - 1);
+    const Tensor M = p == 0 ? L : torch::matmul(X[p], L);
+    X[j] = M.narrow(-1, 0, 3);
+    const Tensor rp = M.select(-1, 3);
+    const Tensor pv = p == 0 ? rvel : V[p];
+    const Tensor pa = p == 0 ? rang : A[p];
+    P[j] = p == 0 ? rp : rp + P[p];
+    V[j] = pv + M.select(-1, 4) + at::linalg_cross(pa, rp, -1);
+    A[j] = M.select(-1, 5) + pa;
+  }
+  auto stack = [J](std::vector<Tensor>& v) { return torch::stack(std::vector<Tensor>(v.begin() + 1, v.begin() + J), 1); };
+  return {stack(X), stack(P), stack(V), stack(A)};
+}
+
+Tensor l1(const Tensor& a, const Tensor& b) { return (a - b).abs().mean(); }
+
+// ---- the generic loop: batches, fused update, log, checkpoints, NaN guard ----
+
+struct LoopSpec {
+  LmmNetwork network;
+  std::vector<std::string> terms;
+  std::vector<Tensor> parameters;
+  std::vector<NamedBuffer> buffers;  // normalisation, saved with the checkpoint
+  std::string signature;
+  // Computes the weighted loss terms [terms] of one batch.
+  std::function<Tensor(Random&)> step;
+};
+
+struct LoopResult {
+  LmmTrainReport report;
+  bool complete = false;
+};
+
+std::string csv_text(const std::vector<std::string>& columns, const std::vector<float>& log) {
+  std::string s = fmt::format("{}\n", fmt::join(columns, ","));
+  const size_t n = columns.size();
+  for (size_t r = 0; r + n <= log.size(); r += n) {
+    for (size_t c = 0; c < n; ++c) s += fmt::format(c == 0 ? "{:.0f}" : ",{:.7g}", log[r + c]);
+    s += '\n';
+  }
+  return s;
+}
+
+LoopResult run_loop(LoopSpec& spec, const LmmTrainOptions& o, const std::string& out_dir, bool resume) {
+  const std::string name = lmm_network_name(spec.network);
+  const std::string ckpt_path = out_dir + "/" + name + ".ckpt";
+  const std::string csv_path = out_dir + "/" + name + "_loss.csv";
+  const int64_t total = o.iterations[static_cast<int>(spec.network)];
+  FlatParameters flat(spec.parameters);
+  FusedOptimizer opt(o.optimizer, flat.size());
+  Random rng(mix_seed(o.seed, 100 + static_cast<int>(spec.network)));
+  std::vector<std::string> columns = {"step", "lr", "loss"};
+  columns.insert(columns.end(), spec.terms.begin(), spec.terms.end());
+  std::vector<float> log;
+  int64_t step = 0;
+  if (resume && std::filesystem::exists(ckpt_path)) {
+    const Checkpoint c = load_checkpoint(ckpt_path);
+    if (c.network != name) fail("{}: a checkpoint of '{}', expected '{}'", ckpt_path, c.network, name);
+    if (c.signature != spec.signature) {
+      fail("{}: written under other settings or data; refusing to resume.\n  checkpoint: {}\n  now:        {}", ckpt_path,
+           c.signature, spec.signature);
+    }
+    if (c.log_columns != columns) fail("{}: its loss log has other columns", ckpt_path);
+    if (c.optimizer != o.optimizer.kind) fail("{}: written with optimizer {}", ckpt_path, optimizer_kind_name(c.optimizer));
+    try {
+      flat.set_values(c.parameters);
+      opt.set_state(c.optimizer_state);
+    } catch (const Error& e) {
+      fail("{}: {}", ckpt_path, e.what());
+    }
+    if (!rng.set_state(c.rng_state)) fail("{}: corrupt RNG state", ckpt_path);
+    step = c.step;
+    log = c.log;
+    if (step > total) fail("{}: already at step {}, past the {} iterations asked for", ckpt_path, step, total);
+    spdlog::info("lmm {}: resuming from {} at step {}", name, ckpt_path, step);
+  }
+  const int64_t first_step = step;
+  auto save = [&] {
+    Checkpoint c;
+    c.network = name;
+    c.signature = spec.signature;
+    c.step = step;
+    c.rng_state = rng.state();
+    c.parameters = flat.copy_values();
+    c.optimizer = o.optimizer.kind;
+    c.optimizer_state = opt.state();
+    c.buffers = spec.buffers;
+    c.log_columns = columns;
+    c.log = log;
+    save_checkpoint(ckpt_path, c);
+    const std::string csv = csv_text(columns, log);
+    write_file_atomic(csv_path, csv.data(), csv.size());
+  };
+  const size_t nt = spec.terms.size();
+  std::vector<double> sums(nt, 0.0);
+  int64_t in_row = 0;
+  Progress progress("lmm " + name, total, "it");
+  progress.set_done(step);
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  double t_forward = 0.0, t_backward = 0.0, t_update = 0.0;
+  auto seconds_since = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
+  while (step < total) {
+    auto tick = Clock::now();
+    flat.zero_grad();
+    const Tensor terms = spec.step(rng);
+    const Tensor values = terms.detach().contiguous();
+    const float* v = values.data_ptr<float>();
+    for (size_t t = 0; t < nt; ++t) {
+      if (!std::isfinite(v[t])) {
+        fail("lmm {}: step {}: loss term '{}' is {}; training stopped. The last good checkpoint is {} (step {})", name,
+             step + 1, spec.terms[t], v[t], std::filesystem::exists(ckpt_path) ? ckpt_path : std::string("(none yet)"),
+             std::filesystem::exists(ckpt_path) ? load_checkpoint(ckpt_path).step : 0);
+      }
+      sums[t] += v[t];
+    }
+    t_forward += seconds_since(tick);
+    tick = Clock::now();
+    terms.sum().backward();
+    t_backward += seconds_since(tick);
+    tick = Clock::now();
+    const float lr = o.schedule.at(step);
+    opt.step(flat.values(), flat.grads(), lr);
+    t_update += seconds_since(tick);
+    ++step;
+    ++in_row;
+    if (step % o.log_every == 0 || step == total) {
+      double loss = 0.0;
+      for (double s : sums) loss += s / in_row;
+      log.push_back(static_cast<float>(step));
+      log.push_back(lr);
+      log.push_back(static_cast<float>(loss));
+      std::string detail = fmt::format("loss {:.4g}", loss);
+      for (size_t t = 0; t < nt; ++t) {
+        log.push_back(static_cast<float>(sums[t] / in_row));
+        detail += fmt::format(" {} {:.3g}", spec.terms[t], sums[t] / in_row);
+      }
+      progress.set_detail(detail);
+      std::fill(sums.begin(), sums.end(), 0.0);
+      in_row = 0;
+    }
+    if (step % o.checkpoint_every == 0 || step == total) save();
+    progress.add(1);
+  }
+  progress.finish();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  LoopResult r;
+  r.complete = true;
+  r.report.network = spec.network;
+  r.report.iterations = step - first_step;
+  r.report.seconds = secs;
+  if (r.report.iterations > 0) {
+    const double per = 1e3 / static_cast<double>(r.report.iterations);
+    r.report.ms_per_iteration = secs * per;
+    r.report.ms_forward = t_forward * per;
+    r.report.ms_backward = t_backward * per;
+    r.report.ms_update = t_update * per;
+  }
+  const size_t nc = columns.size();
+  if (log.size() >= nc) {
+    r.report.first_loss = log[2];
+    r.report.final_loss = log[log.size() - nc + 2];
+  }
+  return r;
+}
+
+std::vector<Tensor> parameters_of(std::initializer_list<Mlp*> nets) {
+  std::vector<Tensor> p;
+  for (Mlp* n : nets) {
+    for (const Tensor& t : (*n)->parameters()) p.push_back(t);
+  }
+  return p;
+}
+
+Tensor gather(const Tensor& t, const std::vector<int64_t>& idx) {
+  const Tensor i = torch::from_blob(const_cast<int64_t*>(idx.data()), {static_cast<int64_t>(idx.size())}, torch::kInt64);
+  return t.index_select(0, i);
+}
+
+void write_text_atomic(const std::string& path, const std::string& text) { write_file_atomic(path, text.data(), text.size()); }
+
+// ---- the three networks ----
+
+LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, const std::string& out_dir, bool resume) {
+  torch::manual_seed(mix_seed(o.seed, 1));
+  Mlp compressor = make_lmm_compressor(o.architecture, d.sizes);
+  Mlp decompressor = make_lmm_decompressor(o.architecture, d.sizes);
+  const int nb = d.nb, din = d.sizes.compressor_inputs(), nf = d.features.dims;
+  // Compressor input: per-column means, one std per block (as the reference).
+  const Stats all = column_stats(d.y.data(), d.frames, din, d.cols);
+  std::vector<float> cin_std;
+  for (auto [off, n] : {std::pair{d.o_lpos, 3 * nb}, std::pair{d.o_ltxy, 6 * nb}, std::pair{d.o_lvel, 3 * nb},
+                        std::pair{d.o_lang, 3 * nb}, std::pair{d.o_cpos, 3 * nb}, std::pair{d.o_ctxy, 6 * nb},
+                        std::pair{d.o_cvel, 3 * nb}, std::pair{d.o_cang, 3 * nb}, std::pair{d.o_rvel, 3},
+                        std::pair{d.o_rang, 3}, std::pair{d.o_con, 2}}) {
+    float s = column_stats(d.y.data() + off, d.frames, n, d.cols).group_std;
+    if (!(s > 0.0f)) s = 1.0f;  // a constant block (e.g. contacts never change): left unscaled
+    cin_std.insert(cin_std.end(), static_cast<size_t>(n), s);
+  }
+  set_normalisation(compressor, all.mean, cin_std, std::vector<float>(d.sizes.latent, 0.0f),
+                    std::vector<float>(d.sizes.latent, 1.0f));
+  // Decompressor: identity input (features are normalised already), per-column output.
+  std::vector<float> out_mean, out_std;
+  for (auto [off, n] : {std::pair{d.o_lpos, 15 * nb}, std::pair{d.o_rvel, 8}}) {
+    const Stats s = column_stats(d.y.data() + off, d.frames, n, d.cols);
+    append(out_mean, s.mean);
+    append(out_std, s.std);
+  }
+  set_normalisation(decompressor, std::vector<float>(d.sizes.state(), 0.0f), std::vector<float>(d.sizes.state(), 1.0f),
+                    out_mean, out_std);
+
+  const std::vector<int> starts = d.window_starts(2);
+  if (starts.empty()) fail("lmm decompressor: no range has 2 frames");
+  const int B = o.batch_size, N = 2 * B;
+  const float dt = d.dt;
+  std::vector<int64_t> idx(N);
+  LoopSpec spec;
+  spec.network = LmmNetwork::kDecompressor;
+  spec.terms = {"loc_pos", "loc_txy", "loc_vel", "loc_ang", "loc_rvel", "loc_rang", "loc_con", "chr_pos", "chr_xfm",
+                "chr_vel", "chr_ang", "lvel_pos", "lvel_rot", "cvel_pos", "cvel_rot", "sreg", "lreg", "vreg"};
+  spec.parameters = parameters_of({&compressor, &decompressor});
+  spec.buffers = {{"compressor", normalisation_buffers(compressor)}, {"decompressor", normalisation_buffers(decompressor)}};
+  spec.signature = o.signature(LmmNetwork::kDecompressor) + fmt::format(" frames={} data={:08x}", d.frames, d.fingerprint);
+  spec.step = [&](Random& rng) {
+    for (int b = 0; b < B; ++b) {
+      const int s = starts[rng.index(static_cast<int>(starts.size()))];
+      idx[2 * b] = s;
+      idx[2 * b + 1] = s + 1;
+    }
+    const Tensor Yb = gather(d.Y, idx);
+    const Tensor Xb = gather(d.X, idx);
+    const Tensor Z = compressor->forward(Yb.narrow(1, 0, din));
+    const Tensor out = decompressor->forward(torch::cat({Xb, Z}, 1));
+    auto cut = [&](const Tensor& t, int off, int n, std::vector<int64_t> shape) {
+      shape.insert(shape.begin(), N);
+      return t.narrow(1, off, n).reshape(shape);
+    };
+    const Tensor lpos = cut(out, 0, 3 * nb, {nb, 3}), ltxy = cut(out, 3 * nb, 6 * nb, {nb, 3, 2});
+    const Tensor lvel = cut(out, 9 * nb, 3 * nb, {nb, 3}), lang = cut(out, 12 * nb, 3 * nb, {nb, 3});
+    const Tensor rvel = out.narrow(1, 15 * nb, 3), rang = out.narrow(1, 15 * nb + 3, 3);
+    const Tensor con = out.narrow(1, 15 * nb + 6, 2);
+    const Tensor g_lpos = cut(Yb, d.o_lpos, 3 * nb, {nb, 3}), g_ltxy = cut(Yb, d.o_ltxy, 6 * nb, {nb, 3, 2});
+    const Tensor g_lvel = cut(Yb, d.o_lvel, 3 * nb, {nb, 3}), g_lang = cut(Yb, d.o_lang, 3 * nb, {nb, 3});
+    const Tensor g_cpos = cut(Yb, d.o_cpos, 3 * nb, {nb, 3}), g_cxfm = cut(Yb, d.o_cxfm, 9 * nb, {nb, 3, 3});
+    const Tensor g_cvel = cut(Yb, d.o_cvel, 3 * nb, {nb, 3}), g_cang = cut(Yb, d.o_cang, 3 * nb, {nb, 3});
+    const Tensor g_rvel = Yb.narrow(1, d.o_rvel, 3), g_rang = Yb.narrow(1, d.o_rang, 3);
+    const Tensor g_con = Yb.narrow(1, d.o_con, 2);
+    // Character space through FK, the root from the ground truth.
+    const CharacterSpace c = fk_character(xfm_from_txy(ltxy), lpos, lvel, lang, g_rvel, g_rang, d.parents);
+    auto fd = [&](const Tensor& t) {
+      const Tensor w = t.reshape({B, 2, -1});
+      return (w.select(1, 1) - w.select(1, 0)) / dt;
+    };
+    return torch::stack({
+        75.0f * l1(g_lpos, lpos), 10.0f * l1(g_ltxy, ltxy), 10.0f * l1(g_lvel, lvel), 1.25f * l1(g_lang, lang),
+        2.0f * l1(g_rvel, rvel), 2.0f * l1(g_rang, rang), 2.0f * l1(g_con, con),
+        15.0f * l1(g_cpos, c.pos), 5.0f * l1(g_cxfm, c.xfm), 2.0f * l1(g_cvel, c.vel), 0.75f * l1(g_cang, c.ang),
+        10.0f * l1(fd(g_lpos), fd(lpos)), 1.75f * l1(fd(g_ltxy), fd(ltxy)), 2.0f * l1(fd(g_cpos), fd(c.pos)),
+        0.75f * l1(fd(g_cxfm), fd(c.xfm)),
+        0.1f * Z.abs().mean(), 0.1f * Z.square().mean(), 0.01f * fd(Z).abs().mean()});
+  };
+  spdlog::info("lmm decompressor: {} frames, {} windows, compressor {} -> {}, decompressor {} -> {}", d.frames,
+               starts.size(), din, d.sizes.latent, d.sizes.state(), d.sizes.decompressor_outputs());
+  const LoopResult r = run_loop(spec, o, out_dir, resume);
+
+  // The latent of every frame, the features, and the nets in Holden's formats.
+  torch::NoGradGuard no_grad;
+  HoldenLatent lat;
+  lat.frames = d.frames;
+  lat.dims = d.sizes.latent;
+  lat.values.reserve(static_cast<size_t>(d.frames) * lat.dims);
+  for (int f = 0; f < d.frames; f += 8192) {
+    const int n = std::min(8192, d.frames - f);
+    append(lat.values, to_vector(compressor->forward(d.Y.narrow(0, f, n).narrow(1, 0, din))));
+  }
+  for (float z : lat.values) {
+    if (!std::isfinite(z)) fail("lmm decompressor: the compressor gives a non-finite latent");
+  }
+  HoldenFeatures hf;
+  hf.frames = d.frames;
+  hf.dims = nf;
+  hf.values = d.features.values;
+  hf.offset = d.features.offset;
+  hf.scale = d.features.scale;
+  write_holden_features(out_dir + "/features.bin", hf);
+  write_holden_latent(out_dir + "/latent.bin", lat);
+  write_text_atomic(out_dir + "/features_norm.txt", fmt::format("{:.9g}\n{:.9g}\n", fmt::join(hf.offset, " "),
+                                                                fmt::join(hf.scale, " ")));
+  write_nnet(out_dir + "/decompressor.bin", to_flat_net(decompressor));
+  return r.report;
+}
+
+HoldenLatent load_latent_for(const LmmData& d, const std::string& out_dir, const char* who) {
+  const std::string path = out_dir + "/latent.bin";
+  if (!std::filesystem::exists(path)) {
+    fail("lmm {}: {} is missing: train the decompressor first (it writes the latent)", who, path);
+  }
+  HoldenLatent z = read_holden_latent(path);
+  if (z.frames != d.frames || z.dims != d.sizes.latent) {
+    fail("{}: {} frames x {} latent, the database and config need {} x {}", path, z.frames, z.dims, d.frames,
+         d.sizes.latent);
+  }
+  return z;
+}
+
+LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const std::string& out_dir, bool resume) {
+  HoldenLatent lat = load_latent_for(d, out_dir, "stepper");
+  const Tensor Zt = torch::from_blob(lat.values.data(), {d.frames, d.sizes.latent}, torch::kFloat32);
+  torch::manual_seed(mix_seed(o.seed, 2));
+  Mlp stepper = make_lmm_stepper(o.architecture, d.sizes);
+  const int nf = d.features.dims, nl = d.sizes.latent, W = o.stepper_window;
+  const std::vector<int> starts = d.window_starts(W);
+  if (starts.empty()) fail("lmm stepper: no range has the {} frames of a stepper window", W);
+  // Input: per-column mean, one std for the features and one for the latent;
+  // output: per-column statistics of the finite differences inside ranges.
+  std::vector<float> state(static_cast<size_t>(d.frames) * (nf + nl));
+  for (int f = 0; f < d.frames; ++f) {
+    std::copy(d.features.row(f), d.features.row(f) + nf, state.begin() + static_cast<size_t>(f) * (nf + nl));
+    std::copy(lat.values.begin() + static_cast<size_t>(f) * nl, lat.values.begin() + static_cast<size_t>(f + 1) * nl,
+              state.begin() + static_cast<size_t>(f) * (nf + nl) + nf);
+  }
+  const Stats in = column_stats(state.data(), d.frames, nf + nl, nf + nl);
+  std::vector<float> in_std(nf, column_stats(state.data(), d.frames, nf, nf + nl).group_std);
+  in_std.resize(nf + nl, column_stats(state.data() + nf, d.frames, nl, nf + nl).group_std);
+  std::vector<float> deltas;
+  for (const ClipRange& r : d.ranges) {
+    for (int f = r.start; f + 1 < r.stop; ++f) {
+      for (int c = 0; c < nf + nl; ++c) {
+        deltas.push_back((state[static_cast<size_t>(f + 1) * (nf + nl) + c] - state[static_cast<size_t>(f) * (nf + nl) + c]) / d.dt);
+      }
+    }
+  }
+  const Stats out = column_stats(deltas.data(), static_cast<int64_t>(deltas.size() / (nf + nl)), nf + nl, nf + nl);
+  set_normalisation(stepper, in.mean, in_std, out.mean, out.std);
+
+  const int B = o.batch_size;
+  const float dt = d.dt;
+  std::vector<int64_t> idx(static_cast<size_t>(B) * W);
+  LoopSpec spec;
+  spec.network = LmmNetwork::kStepper;
+  spec.terms = {"xval", "zval", "xvel", "zvel"};
+  spec.parameters = parameters_of({&stepper});
+  spec.buffers = {{"stepper", normalisation_buffers(stepper)}};
+  spec.signature = o.signature(LmmNetwork::kStepper) +
+                   fmt::format(" frames={} data={:08x} latent={:08x}", d.frames, d.fingerprint,
+                               crc32(lat.values.data(), lat.values.size() * sizeof(float)));
+  spec.step = [&](Random& rng) {
+    for (int b = 0; b < B; ++b) {
+      const int s = starts[rng.index(static_cast<int>(starts.size()))];
+      for (int w = 0; w < W; ++w) idx[static_cast<size_t>(b) * W + w] = s + w;
+    }
+    const Tensor Xg = gather(d.X, idx).view({B, W, nf});
+    const Tensor Zg = gather(Zt, idx).view({B, W, nl});
+    Tensor S = torch::cat({Xg.select(1, 0), Zg.select(1, 0)}, 1);
+    std::vector<Tensor> states = {S};
+    for (int w = 1; w < W; ++w) {
+      S = S + dt * stepper->forward(S);
+      states.push_back(S);
+    }
+    const Tensor T = torch::stack(states, 1);
+    const Tensor Xt = T.narrow(2, 0, nf), Ztil = T.narrow(2, nf, nl);
+    auto fd = [&](const Tensor& t) { return (t.narrow(1, 1, W - 1) - t.narrow(1, 0, W - 1)) / dt; };
+    return torch::stack({2.0f * l1(Xg, Xt), 15.0f * l1(Zg, Ztil), 0.2f * l1(fd(Xg), fd(Xt)), 1.5f * l1(fd(Zg), fd(Ztil))});
+  };
+  spdlog::info("lmm stepper: {} windows of {} frames, {} -> {}", starts.size(), W, nf + nl, nf + nl);
+  const LoopResult r = run_loop(spec, o, out_dir, resume);
+  write_nnet(out_dir + "/stepper.bin", to_flat_net(stepper));
+  return r.report;
+}
+
+LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const std::string& out_dir, bool resume) {
+  HoldenLatent lat = load_latent_for(d, out_dir, "projector");
+  const Tensor Zt = torch::from_blob(lat.values.data(), {d.frames, d.sizes.latent}, torch::kFloat32);
+  torch::manual_seed(mix_seed(o.seed, 3));
+  Mlp projector = make_lmm_projector(o.architecture, d.sizes);
+  const int nf = d.features.dims, nl = d.sizes.latent;
+  const Stats xs = column_stats(d.features.values.data(), d.frames, nf, nf);
+  const Stats zs = column_stats(lat.values.data(), d.frames, nl, nl);
+  std::vector<float> out_mean = xs.mean, out_std = xs.std;
+  append(out_mean, zs.mean);
+  append(out_std, zs.std);
+  set_normalisation(projector, xs.mean, std::vector<float>(nf, xs.group_std), out_mean, out_std);
+  std::vector<float> noise_std(nf);
+  for (int c = 0; c < nf; ++c) noise_std[c] = xs.std[c] + 1.0f;
+  std::vector<uint32_t> all(static_cast<size_t>(d.frames));
+  std::iota(all.begin(), all.end(), 0u);
+  const FeatureIndex index(d.features, all);
+
+  const int B = o.batch_size;
+  std::vector<float> xhat(static_cast<size_t>(B) * nf), dist(B);
+  std::vector<int64_t> nearest(B);
+  LoopSpec spec;
+  spec.network = LmmNetwork::kProjector;
+  spec.terms = {"xval", "zval", "dist"};
+  spec.parameters = parameters_of({&projector});
+  spec.buffers = {{"projector", normalisation_buffers(projector)}};
+  spec.signature = o.signature(LmmNetwork::kProjector) +
+                   fmt::format(" frames={} data={:08x} latent={:08x}", d.frames, d.fingerprint,
+                               crc32(lat.values.data(), lat.values.size() * sizeof(float)));
+  spec.step = [&](Random& rng) {
+    // A frame's features plus noise of a random size; the target is the
+    // database's nearest frame to the noisy query (the exact KD-tree search).
+    for (int b = 0; b < B; ++b) {
+      const float* x = d.features.row(rng.index(d.frames));
+      const float sigma = static_cast<float>(rng.uniform());
+      float* q = xhat.data() + static_cast<size_t>(b) * nf;
+      for (int c = 0; c < nf; ++c) q[c] = x[c] + noise_std[c] * sigma * static_cast<float>(rng.normal());
+      const SearchResult best = index.search(q);
+      nearest[b] = best.frame;
+      dist[b] = std::sqrt(best.cost);
+    }
+    const Tensor Xhat = torch::from_blob(xhat.data(), {B, nf}, torch::kFloat32);
+    const Tensor Dg = torch::from_blob(dist.data(), {B}, torch::kFloat32);
+    const Tensor Xg = gather(d.X, nearest), Zg = gather(Zt, nearest);
+    const Tensor out = projector->forward(Xhat);
+    const Tensor Xt = out.narrow(1, 0, nf), Ztil = out.narrow(1, nf, nl);
+    const Tensor Dt = torch::sqrt((Xhat - Xt).square().sum(-1) + 1e-12);
+    return torch::stack({1.0f * l1(Xg, Xt), 9.0f * l1(Zg, Ztil), 0.2f * l1(Dg, Dt)});
+  };
+  spdlog::info("lmm projector: {} frames, {} -> {}", d.frames, nf, nf + nl);
+  const LoopResult r = run_loop(spec, o, out_dir, resume);
+  write_nnet(out_dir + "/projector.bin", to_flat_net(projector));
+  return r.report;
+}
+
+}  // namespace
+
+std::vector<LmmTrainReport> train_lmm(const MotionDatabase& db, const LmmTrainOptions& options,
+                                      const std::string& out_dir, const std::vector<LmmNetwork>& only, bool resume) {
+  options.validate();
+  std::filesystem::create_directories(out_dir);
+  torch::set_num_threads(std::max(1, options.threads));
+  const LmmData data = build_data(db, options.architecture.latent);
+  const std::vector<LmmNetwork> nets =
+      only.empty() ? std::vector<LmmNetwork>{LmmNetwork::kDecompressor, LmmNetwork::kStepper, LmmNetwork::kProjector} : only;
+  std::vector<LmmTrainReport> reports;
+  for (LmmNetwork n : nets) {
+    switch (n) {
+      case LmmNetwork::kDecompressor: reports.push_back(train_decompressor(data, options, out_dir, resume)); break;
+      case LmmNetwork::kStepper: reports.push_back(train_stepper(data, options, out_dir, resume)); break;
+      case LmmNetwork::kProjector: reports.push_back(train_projector(data, options, out_dir, resume)); break;
+    }
+    const LmmTrainReport& r = reports.back();
+    spdlog::info(
+        "lmm {}: {} iterations in {:.1f} s ({:.2f} ms/it: forward {:.2f}, backward {:.2f}, update {:.2f}), loss {:.4g} "
+        "-> {:.4g}",
+        lmm_network_name(n), r.iterations, r.seconds, r.ms_per_iteration, r.ms_forward, r.ms_backward, r.ms_update,
+        r.first_loss, r.final_loss);
+  }
+  return reports;
+}
+
+}  // namespace trajaug
