@@ -23,3 +23,15 @@ augment:
     - name: forward
       fraction: 0.5
       class_weights: {idle_forward: 1, idle_strafe: 0, walk_forward: 1, walk_strafe: 0, run_forward: 1, run_strafe: 0}
+lmm:
+  # DESIGN.md / the paper: compressor 5, decompressor 3, stepper 4, projector 6
+  # hidden layers of 512; latent 32; RAdam, lr 1e-3 x 0.99 every 1000 iterations.
+  preset: paper
+  optimizer: radam
+  learning_rate: 0.001
+  lr_decay: 0.99
+  lr_decay_every: 1000
+  batch_size: 32
+  iterations: {decompressor: 500000, stepper: 500000, projector: 500000}
+  log_every: 100
+  checkpoint_every: 10000

@@ -25,3 +25,10 @@ augment:
     - name: forward
       fraction: 0.4
       class_weights: {idle_forward: 1, idle_strafe: 0, walk_forward: 1, walk_strafe: 0, run_forward: 1, run_strafe: 0}
+lmm:
+  # The reference nets' shapes, trained briefly (docs/TRAINING.md has the rates).
+  preset: holden
+  optimizer: radam
+  iterations: {decompressor: 10000, stepper: 5000, projector: 5000}
+  log_every: 100
+  checkpoint_every: 1000

@@ -13,3 +13,9 @@ augment:
   seed: 1
   size_multiplier: 1.0
   segment_frames: 1800
+lmm:
+  # The reference nets' shapes, a few hundred iterations: the mechanics in CI.
+  preset: holden
+  iterations: {decompressor: 300, stepper: 300, projector: 300}
+  log_every: 10
+  checkpoint_every: 100

@@ -114,6 +114,15 @@ void LmmController::build_query(const ControlInput& input) {
   }
 }
 
+bool LmmController::state_in_range() const {
+  const FlatNet& p = nets_.projector;  // its outputs are [features, latent]
+  for (size_t i = 0; i < state_.size(); ++i) {
+    const float d = std::abs(state_[i] - p.output_mean[i]);
+    if (!(d <= options_.recovery_sigmas * p.output_std[i] + 1e-6f)) return false;  // also catches NaN
+  }
+  return true;
+}
+
 void LmmController::reset(const Pose& pose) {
   sim_ = SimulationState{};
   sim_.position = Vec3(pose.positions[0].x(), 0.0f, pose.positions[0].z());
@@ -130,7 +139,7 @@ void LmmController::reset(const Pose& pose) {
   inertializer_.clear();
   root_vel_offset_ = root_vel_rate_ = Vec3::Zero();
   search_timer_ = 0.0f;
-  transitions_ = 0;
+  transitions_ = recoveries_ = 0;
   out_ = anim_;
 }
 
@@ -157,6 +166,13 @@ const Pose& LmmController::step(const ControlInput& input) {
   if (!jump) {
     nets_.stepper.evaluate(state_.data(), delta_.data(), scratch_);
     for (size_t i = 0; i < state_.size(); ++i) state_[i] += delta_[i] * dt;
+    if (!state_in_range()) {
+      build_query(input);
+      nets_.projector.evaluate(query_.data(), state_.data(), scratch_);
+      jump = true;
+      ++recoveries_;
+      search_timer_ = options_.search_interval_s;
+    }
   }
   Pose src = out_;
   decompress(anim_);

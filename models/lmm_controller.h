@@ -35,6 +35,7 @@ struct LmmOptions {
   float inertialization_halflife_s = 0.1f;
   float transition_cost = 0.0f;
   float fps = 60.0f;
+  float recovery_sigmas = 20.0f;
 };
 
 class LmmController : public Controller {
@@ -44,6 +45,11 @@ class LmmController : public Controller {
   const Pose& step(const ControlInput& input) override;
   float fps() const override { return options_.fps; }
   int transitions() const { return transitions_; }
+  // Frames where the stepper had carried the state more than
+  // `recovery_sigmas` standard deviations (the projector's output statistics,
+  // i.e. the training data's) from the data, or to a non-finite value, and
+  // the state was projected afresh instead (an undertrained stepper diverges).
+  int recoveries() const { return recoveries_; }
   // The features' raw (denormalised) value of column c, for tests.
   float raw_feature(int c) const { return state_[c] * nets_.feature_scale[c] + nets_.feature_offset[c]; }
 
@@ -61,7 +67,8 @@ class LmmController : public Controller {
   Inertializer inertializer_;
   Vec3 root_vel_offset_ = Vec3::Zero(), root_vel_rate_ = Vec3::Zero();
   float search_timer_ = 0.0f;
-  int transitions_ = 0;
+  int transitions_ = 0, recoveries_ = 0;
+  bool state_in_range() const;
   std::vector<Vec3> traj_pos_;
   std::vector<Quat> traj_rot_;
 };

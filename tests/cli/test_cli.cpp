@@ -309,3 +309,52 @@ TEST(CliPipeline, StillCaptureImportsWithoutFeatureStatistics) {
 }
 
 }  // namespace
+
+namespace {
+
+// `train lmm` with the tiny preset on the embedded source: all three nets (and
+// the compressor) train, the losses in the CSV logs fall, and the folder has
+// the reference layout.
+TEST(CliPipeline, TrainLmmWithTheTinyPreset) {
+  const std::string dir = temp_dir("lmm");
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
+  ASSERT_EQ(run("--config " + cfg + " synth-capture --out " + dir + "/cap").code, 0);
+  ASSERT_EQ(run("--config " + cfg + " import " + dir + "/cap --profile lafan1 --out " + dir + "/src.tadb").code, 0);
+  const CliRun t = run("--config " + cfg + " train lmm --db " + dir + "/src.tadb --out " + dir + "/lmm");
+#ifdef TRAJAUG_HAVE_TORCH
+  ASSERT_EQ(t.code, 0) << t.output;
+  EXPECT_NE(t.output.find("final loss"), std::string::npos) << t.output;
+  for (const char* f : {"decompressor.bin", "stepper.bin", "projector.bin", "features_norm.txt", "features.bin",
+                        "latent.bin", "decompressor.ckpt"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir + "/lmm/" + f)) << f;
+  }
+  for (const char* n : {"decompressor", "stepper", "projector"}) {
+    // First and last rows of the loss log: the total (third column) falls.
+    std::ifstream in(dir + "/lmm/" + n + "_loss.csv");
+    std::string header, line, first, last;
+    std::getline(in, header);
+    EXPECT_EQ(header.rfind("step,lr,loss,", 0), 0u) << header;
+    while (std::getline(in, line)) {
+      if (first.empty()) first = line;
+      last = line;
+    }
+    auto loss = [](const std::string& row) {
+      const size_t a = row.find(',') + 1, b = row.find(',', a) + 1;
+      return std::stod(row.substr(b, row.find(',', b) - b));
+    };
+    ASSERT_FALSE(first.empty()) << n;
+    EXPECT_LT(loss(last), 0.7 * loss(first)) << n << ": " << first << " -> " << last;
+  }
+  // A resume of a finished run trains nothing and rewrites the same nets.
+  const std::string before = read_all(dir + "/lmm/stepper.bin");
+  const CliRun r = run("--config " + cfg + " train lmm --db " + dir + "/src.tadb --out " + dir + "/lmm --resume --only stepper");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(read_all(dir + "/lmm/stepper.bin"), before);
+  EXPECT_EQ(run("--config " + cfg + " train lmm --db " + dir + "/src.tadb --out " + dir + "/x --only walker").code, 2);
+#else
+  EXPECT_EQ(t.code, 1);
+  EXPECT_NE(t.output.find("no LibTorch"), std::string::npos) << t.output;
+#endif
+}
+
+}  // namespace

@@ -66,6 +66,7 @@ TEST(LmmController, ReferenceNetsSteeredByTheRecordingKeepTheSkeleton) {
   RecordProperty("mean_foot_vs_feature_m", std::to_string(foot_sum / foot_n));
   EXPECT_GT(travelled, 100.0);  // it walked: the recording is 2.5 minutes of steering
   EXPECT_GT(lmm.transitions(), 10);
+  EXPECT_EQ(lmm.recoveries(), 0);  // the trained reference stepper never leaves the data
 }
 
 TEST(LmmController, MissingOrMismatchedNetsAreRefused) {
