@@ -40,8 +40,9 @@ struct OptimizerState {
 class FusedOptimizer {
  public:
   FusedOptimizer(const OptimizerOptions& options, size_t parameters);
-  // One update of `params` [n] with `grads` [n] at learning rate `lr`.
-  void step(float* params, const float* grads, float lr);
+  // One update of `params` [n] with `grads` [n] at learning rate `lr`; the
+  // gradient is consumed (zeroed, ready for the next accumulation).
+  void step(float* params, float* grads, float lr);
   const OptimizerOptions& options() const { return options_; }
   const OptimizerState& state() const { return state_; }
   // Throws Error when the sizes do not fit this optimizer.

@@ -55,8 +55,10 @@ void check_against_reference(OptimizerOptions o) {
   for (size_t i = 0; i < n; ++i) pd[i] = p[i] = static_cast<float>(rng.uniform(-1, 1));
   for (int s = 0; s < 40; ++s) {
     for (size_t i = 0; i < n; ++i) g[i] = static_cast<float>(rng.normal() * (i + 1) * 0.1);
+    const std::vector<float> used = g;
     opt.step(p.data(), g.data(), 1e-2f);
-    for (size_t i = 0; i < n; ++i) pd[i] = ref[i].step(pd[i], g[i], 1e-2, o);
+    for (size_t i = 0; i < n; ++i) pd[i] = ref[i].step(pd[i], used[i], 1e-2, o);
+    for (size_t i = 0; i < n; ++i) ASSERT_EQ(g[i], 0.0f) << "the step consumes the gradient";
   }
   for (size_t i = 0; i < n; ++i) EXPECT_NEAR(p[i], pd[i], 1e-5) << optimizer_kind_name(o.kind) << " parameter " << i;
   EXPECT_EQ(opt.state().step, 40);
@@ -90,7 +92,7 @@ TEST(FusedOptimizer, RAdamFirstStepIsMomentumSgd) {
   o.weight_decay = 0.0f;
   FusedOptimizer opt(o, 1);
   float p = 1.0f;
-  const float g = 0.5f;
+  float g = 0.5f;
   opt.step(&p, &g, 0.1f);
   EXPECT_FLOAT_EQ(p, 1.0f - 0.1f * 0.5f);  // bias-corrected m = g
 }

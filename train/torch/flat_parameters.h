@@ -18,7 +18,7 @@ class FlatParameters {
   void zero_grad() { grads_.zero_(); }
   size_t size() const { return static_cast<size_t>(values_.numel()); }
   float* values() { return values_.data_ptr<float>(); }
-  const float* grads() const { return grads_.data_ptr<float>(); }
+  float* grads() { return grads_.data_ptr<float>(); }
   std::vector<float> copy_values() const;
   void set_values(const std::vector<float>& v);  // throws Error on a size mismatch
 

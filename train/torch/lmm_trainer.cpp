@@ -331,8 +331,7 @@ LoopResult run_loop(LoopSpec& spec, const LmmTrainOptions& o, const std::string&
   double t_forward = 0.0, t_backward = 0.0, t_update = 0.0;
   auto seconds_since = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
   while (step < total) {
-    auto tick = Clock::now();
-    flat.zero_grad();
+    auto tick = Clock::now();  // the gradient is zero here: the update consumes it
     const Tensor terms = spec.step(rng);
     const Tensor values = terms.detach().contiguous();
     const float* v = values.data_ptr<float>();
