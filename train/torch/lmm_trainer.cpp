@@ -22,7 +22,8 @@
 #include "motion/random.h"
 #include "train/checkpoint.h"
 #include "train/lmm_trainer.h"
-#include "train/torch/flat_parameters.h"
+#include "train/torch/train_loop.h"
+#include "train/torch/kinematics.h"
 
 namespace trajaug {
 
@@ -206,190 +207,31 @@ std::vector<float> normalisation_buffers(Mlp& net) {
   return v;
 }
 
-// The two first columns (3x2 row-major) -> an orthonormal rotation matrix.
-Tensor xfm_from_txy(const Tensor& txy) {
-  const Tensor a = txy.select(-1, 0), b = txy.select(-1, 1);
-  auto unit = [](const Tensor& v) { return v / torch::sqrt(v.square().sum(-1, true) + 1e-12); };
-  const Tensor c2 = unit(at::linalg_cross(a, b, -1));
-  const Tensor c1 = unit(at::linalg_cross(c2, a, -1));
-  return torch::stack({unit(a), c1, c2}, -1);
-}
-
-// Forward kinematics with velocities in the simulation bone's frame (its
-// transform the identity; its velocity and angular velocity given):
-// the same recurrence as build_data's ground truth.
-struct CharacterSpace {
-  Tensor xfm, pos, vel, ang;  // [N, nb, 3, 3], [N, nb, 3] x 3
-};
-CharacterSpace fk_character(const Tensor& lxfm, const Tensor& lpos, const Tensor& lvel, const Tensor& lang,
-                            const Tensor& rvel, const Tensor& rang, const std::vector<int>& parents) {
-  const int J = static_cast<int>(parents.size());
-  const Tensor local = torch::cat({lxfm, lpos.unsqueeze(-1), lvel.unsqueeze(-1), lang.unsqueeze(-1)}, -1);  // [N,nb,3,6]
-  std::vector<Tensor> X(J), P(J), V(J), A(J);
-  for (int j = 1; j < J; ++j) {
-    const int p = parents[j];
-    const Tensor L = local.select(1, j - 1);
-    const Tensor M = p == 0 ? L : torch::matmul(X[p], L);
-    X[j] = M.narrow(-1, 0, 3);
-    const Tensor rp = M.select(-1, 3);
-    const Tensor pv = p == 0 ? rvel : V[p];
-    const Tensor pa = p == 0 ? rang : A[p];
-    P[j] = p == 0 ? rp : rp + P[p];
-    V[j] = pv + M.select(-1, 4) + at::linalg_cross(pa, rp, -1);
-    A[j] = M.select(-1, 5) + pa;
-  }
-  auto stack = [J](std::vector<Tensor>& v) { return torch::stack(std::vector<Tensor>(v.begin() + 1, v.begin() + J), 1); };
-  return {stack(X), stack(P), stack(V), stack(A)};
-}
-
 Tensor l1(const Tensor& a, const Tensor& b) { return (a - b).abs().mean(); }
 
-// ---- the generic loop: batches, fused update, log, checkpoints, NaN guard ----
-
-struct LoopSpec {
-  LmmNetwork network;
-  std::vector<std::string> terms;
-  std::vector<Tensor> parameters;
-  std::vector<NamedBuffer> buffers;  // normalisation, saved with the checkpoint
-  std::string signature;
-  // Computes the weighted loss terms [terms] of one batch.
-  std::function<Tensor(Random&)> step;
-};
-
-struct LoopResult {
-  LmmTrainReport report;
-  bool complete = false;
-};
-
-std::string csv_text(const std::vector<std::string>& columns, const std::vector<float>& log) {
-  std::string s = fmt::format("{}\n", fmt::join(columns, ","));
-  const size_t n = columns.size();
-  for (size_t r = 0; r + n <= log.size(); r += n) {
-    for (size_t c = 0; c < n; ++c) s += fmt::format(c == 0 ? "{:.0f}" : ",{:.7g}", log[r + c]);
-    s += '\n';
-  }
-  return s;
+void loop_basics(TrainLoopSpec& spec, const LmmTrainOptions& o, LmmNetwork n) {
+  spec.name = lmm_network_name(n);
+  spec.label = std::string("lmm ") + spec.name;
+  spec.iterations = o.iterations[static_cast<int>(n)];
+  spec.checkpoint_every = o.checkpoint_every;
+  spec.log_every = o.log_every;
+  spec.seed = mix_seed(o.seed, 100 + static_cast<int>(n));
+  spec.optimizer = o.optimizer;
+  const StepDecaySchedule schedule = o.schedule;
+  spec.learning_rate = [schedule](int64_t step) { return schedule.at(step); };
 }
 
-LoopResult run_loop(LoopSpec& spec, const LmmTrainOptions& o, const std::string& out_dir, bool resume) {
-  const std::string name = lmm_network_name(spec.network);
-  const std::string ckpt_path = out_dir + "/" + name + ".ckpt";
-  const std::string csv_path = out_dir + "/" + name + "_loss.csv";
-  const int64_t total = o.iterations[static_cast<int>(spec.network)];
-  FlatParameters flat(spec.parameters);
-  FusedOptimizer opt(o.optimizer, flat.size());
-  Random rng(mix_seed(o.seed, 100 + static_cast<int>(spec.network)));
-  std::vector<std::string> columns = {"step", "lr", "loss"};
-  columns.insert(columns.end(), spec.terms.begin(), spec.terms.end());
-  std::vector<float> log;
-  int64_t step = 0;
-  if (resume && std::filesystem::exists(ckpt_path)) {
-    const Checkpoint c = load_checkpoint(ckpt_path);
-    if (c.network != name) fail("{}: a checkpoint of '{}', expected '{}'", ckpt_path, c.network, name);
-    if (c.signature != spec.signature) {
-      fail("{}: written under other settings or data; refusing to resume.\n  checkpoint: {}\n  now:        {}", ckpt_path,
-           c.signature, spec.signature);
-    }
-    if (c.log_columns != columns) fail("{}: its loss log has other columns", ckpt_path);
-    if (c.optimizer != o.optimizer.kind) fail("{}: written with optimizer {}", ckpt_path, optimizer_kind_name(c.optimizer));
-    try {
-      flat.set_values(c.parameters);
-      opt.set_state(c.optimizer_state);
-    } catch (const Error& e) {
-      fail("{}: {}", ckpt_path, e.what());
-    }
-    if (!rng.set_state(c.rng_state)) fail("{}: corrupt RNG state", ckpt_path);
-    step = c.step;
-    log = c.log;
-    if (step > total) fail("{}: already at step {}, past the {} iterations asked for", ckpt_path, step, total);
-    spdlog::info("lmm {}: resuming from {} at step {}", name, ckpt_path, step);
-  }
-  const int64_t first_step = step;
-  auto save = [&] {
-    Checkpoint c;
-    c.network = name;
-    c.signature = spec.signature;
-    c.step = step;
-    c.rng_state = rng.state();
-    c.parameters = flat.copy_values();
-    c.optimizer = o.optimizer.kind;
-    c.optimizer_state = opt.state();
-    c.buffers = spec.buffers;
-    c.log_columns = columns;
-    c.log = log;
-    save_checkpoint(ckpt_path, c);
-    const std::string csv = csv_text(columns, log);
-    write_file_atomic(csv_path, csv.data(), csv.size());
-  };
-  const size_t nt = spec.terms.size();
-  std::vector<double> sums(nt, 0.0);
-  int64_t in_row = 0;
-  Progress progress("lmm " + name, total, "it");
-  progress.set_done(step);
-  using Clock = std::chrono::steady_clock;
-  const auto t0 = Clock::now();
-  double t_forward = 0.0, t_backward = 0.0, t_update = 0.0;
-  auto seconds_since = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
-  while (step < total) {
-    auto tick = Clock::now();  // the gradient is zero here: the update consumes it
-    const Tensor terms = spec.step(rng);
-    const Tensor values = terms.detach().contiguous();
-    const float* v = values.data_ptr<float>();
-    for (size_t t = 0; t < nt; ++t) {
-      if (!std::isfinite(v[t])) {
-        fail("lmm {}: step {}: loss term '{}' is {}; training stopped. The last good checkpoint is {} (step {})", name,
-             step + 1, spec.terms[t], v[t], std::filesystem::exists(ckpt_path) ? ckpt_path : std::string("(none yet)"),
-             std::filesystem::exists(ckpt_path) ? load_checkpoint(ckpt_path).step : 0);
-      }
-      sums[t] += v[t];
-    }
-    t_forward += seconds_since(tick);
-    tick = Clock::now();
-    terms.sum().backward();
-    t_backward += seconds_since(tick);
-    tick = Clock::now();
-    const float lr = o.schedule.at(step);
-    opt.step(flat.values(), flat.grads(), lr);
-    t_update += seconds_since(tick);
-    ++step;
-    ++in_row;
-    if (step % o.log_every == 0 || step == total) {
-      double loss = 0.0;
-      for (double s : sums) loss += s / in_row;
-      log.push_back(static_cast<float>(step));
-      log.push_back(lr);
-      log.push_back(static_cast<float>(loss));
-      std::string detail = fmt::format("loss {:.4g}", loss);
-      for (size_t t = 0; t < nt; ++t) {
-        log.push_back(static_cast<float>(sums[t] / in_row));
-        detail += fmt::format(" {} {:.3g}", spec.terms[t], sums[t] / in_row);
-      }
-      progress.set_detail(detail);
-      std::fill(sums.begin(), sums.end(), 0.0);
-      in_row = 0;
-    }
-    if (step % o.checkpoint_every == 0 || step == total) save();
-    progress.add(1);
-  }
-  progress.finish();
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  LoopResult r;
-  r.complete = true;
-  r.report.network = spec.network;
-  r.report.iterations = step - first_step;
-  r.report.seconds = secs;
-  if (r.report.iterations > 0) {
-    const double per = 1e3 / static_cast<double>(r.report.iterations);
-    r.report.ms_per_iteration = secs * per;
-    r.report.ms_forward = t_forward * per;
-    r.report.ms_backward = t_backward * per;
-    r.report.ms_update = t_update * per;
-  }
-  const size_t nc = columns.size();
-  if (log.size() >= nc) {
-    r.report.first_loss = log[2];
-    r.report.final_loss = log[log.size() - nc + 2];
-  }
+LmmTrainReport report_of(LmmNetwork n, const TrainLoopResult& t) {
+  LmmTrainReport r;
+  r.network = n;
+  r.iterations = t.iterations;
+  r.first_loss = t.first_loss;
+  r.final_loss = t.final_loss;
+  r.seconds = t.seconds;
+  r.ms_per_iteration = t.ms_per_iteration;
+  r.ms_forward = t.ms_forward;
+  r.ms_backward = t.ms_backward;
+  r.ms_update = t.ms_update;
   return r;
 }
 
@@ -443,14 +285,14 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   const int B = o.batch_size, N = 2 * B;
   const float dt = d.dt;
   std::vector<int64_t> idx(N);
-  LoopSpec spec;
-  spec.network = LmmNetwork::kDecompressor;
+  TrainLoopSpec spec;
+  loop_basics(spec, o, LmmNetwork::kDecompressor);
   spec.terms = {"loc_pos", "loc_txy", "loc_vel", "loc_ang", "loc_rvel", "loc_rang", "loc_con", "chr_pos", "chr_xfm",
                 "chr_vel", "chr_ang", "lvel_pos", "lvel_rot", "cvel_pos", "cvel_rot", "sreg", "lreg", "vreg"};
   spec.parameters = parameters_of({&compressor, &decompressor});
   spec.buffers = {{"compressor", normalisation_buffers(compressor)}, {"decompressor", normalisation_buffers(decompressor)}};
   spec.signature = o.signature(LmmNetwork::kDecompressor) + fmt::format(" frames={} data={:08x}", d.frames, d.fingerprint);
-  spec.step = [&](Random& rng) {
+  spec.step = [&](Random& rng, int64_t) {
     for (int b = 0; b < B; ++b) {
       const int s = starts[rng.index(static_cast<int>(starts.size()))];
       idx[2 * b] = s;
@@ -490,7 +332,7 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   };
   spdlog::info("lmm decompressor: {} frames, {} windows, compressor {} -> {}, decompressor {} -> {}", d.frames,
                starts.size(), din, d.sizes.latent, d.sizes.state(), d.sizes.decompressor_outputs());
-  const LoopResult r = run_loop(spec, o, out_dir, resume);
+  const LmmTrainReport r = report_of(LmmNetwork::kDecompressor, run_train_loop(spec, out_dir, resume));
 
   // The latent of every frame, the features, and the nets in Holden's formats.
   torch::NoGradGuard no_grad;
@@ -516,7 +358,7 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   write_text_atomic(out_dir + "/features_norm.txt", fmt::format("{:.9g}\n{:.9g}\n", fmt::join(hf.offset, " "),
                                                                 fmt::join(hf.scale, " ")));
   write_nnet(out_dir + "/decompressor.bin", to_flat_net(decompressor));
-  return r.report;
+  return r;
 }
 
 HoldenLatent load_latent_for(const LmmData& d, const std::string& out_dir, const char* who) {
@@ -565,15 +407,15 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
   const int B = o.batch_size;
   const float dt = d.dt;
   std::vector<int64_t> idx(static_cast<size_t>(B) * W);
-  LoopSpec spec;
-  spec.network = LmmNetwork::kStepper;
+  TrainLoopSpec spec;
+  loop_basics(spec, o, LmmNetwork::kStepper);
   spec.terms = {"xval", "zval", "xvel", "zvel"};
   spec.parameters = parameters_of({&stepper});
   spec.buffers = {{"stepper", normalisation_buffers(stepper)}};
   spec.signature = o.signature(LmmNetwork::kStepper) +
                    fmt::format(" frames={} data={:08x} latent={:08x}", d.frames, d.fingerprint,
                                crc32(lat.values.data(), lat.values.size() * sizeof(float)));
-  spec.step = [&](Random& rng) {
+  spec.step = [&](Random& rng, int64_t) {
     for (int b = 0; b < B; ++b) {
       const int s = starts[rng.index(static_cast<int>(starts.size()))];
       for (int w = 0; w < W; ++w) idx[static_cast<size_t>(b) * W + w] = s + w;
@@ -592,9 +434,9 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
     return torch::stack({2.0f * l1(Xg, Xt), 15.0f * l1(Zg, Ztil), 0.2f * l1(fd(Xg), fd(Xt)), 1.5f * l1(fd(Zg), fd(Ztil))});
   };
   spdlog::info("lmm stepper: {} windows of {} frames, {} -> {}", starts.size(), W, nf + nl, nf + nl);
-  const LoopResult r = run_loop(spec, o, out_dir, resume);
+  const LmmTrainReport r = report_of(LmmNetwork::kStepper, run_train_loop(spec, out_dir, resume));
   write_nnet(out_dir + "/stepper.bin", to_flat_net(stepper));
-  return r.report;
+  return r;
 }
 
 LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const std::string& out_dir, bool resume) {
@@ -618,15 +460,15 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   const int B = o.batch_size;
   std::vector<float> xhat(static_cast<size_t>(B) * nf), dist(B);
   std::vector<int64_t> nearest(B);
-  LoopSpec spec;
-  spec.network = LmmNetwork::kProjector;
+  TrainLoopSpec spec;
+  loop_basics(spec, o, LmmNetwork::kProjector);
   spec.terms = {"xval", "zval", "dist"};
   spec.parameters = parameters_of({&projector});
   spec.buffers = {{"projector", normalisation_buffers(projector)}};
   spec.signature = o.signature(LmmNetwork::kProjector) +
                    fmt::format(" frames={} data={:08x} latent={:08x}", d.frames, d.fingerprint,
                                crc32(lat.values.data(), lat.values.size() * sizeof(float)));
-  spec.step = [&](Random& rng) {
+  spec.step = [&](Random& rng, int64_t) {
     // A frame's features plus noise of a random size; the target is the
     // database's nearest frame to the noisy query (the exact KD-tree search).
     for (int b = 0; b < B; ++b) {
@@ -647,9 +489,9 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
     return torch::stack({1.0f * l1(Xg, Xt), 9.0f * l1(Zg, Ztil), 0.2f * l1(Dg, Dt)});
   };
   spdlog::info("lmm projector: {} frames, {} -> {}", d.frames, nf, nf + nl);
-  const LoopResult r = run_loop(spec, o, out_dir, resume);
+  const LmmTrainReport r = report_of(LmmNetwork::kProjector, run_train_loop(spec, out_dir, resume));
   write_nnet(out_dir + "/projector.bin", to_flat_net(projector));
-  return r.report;
+  return r;
 }
 
 }  // namespace

@@ -1,0 +1,51 @@
+#pragma once
+// The training loop every trainer shares: batches from a step function, the
+// fused optimizer over one flat buffer, a learning-rate schedule, the loss log,
+// atomic checkpoints every N iterations and at the end, bit-identical resume,
+// the non-finite-loss guard, progress with the loss terms, and per-phase
+// timing. A trainer supplies the parameters, the loss terms of one batch and
+// a signature of everything that shapes the weights.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "motion/random.h"
+#include "train/checkpoint.h"
+#include "train/optimizer.h"
+
+namespace trajaug {
+
+struct TrainLoopSpec {
+  std::string name;        // file stem (NAME.ckpt, NAME_loss.csv) and progress label
+  std::string label;       // progress/log prefix, e.g. "lmm stepper"
+  std::string signature;   // a resume must match it
+  int64_t iterations = 0;  // total, counting those a checkpoint already did
+  int64_t checkpoint_every = 1000;
+  int log_every = 100;
+  uint64_t seed = 0;  // of the batch RNG stream
+  OptimizerOptions optimizer;
+  std::function<float(int64_t)> learning_rate;  // of the step (0-based)
+  std::vector<std::string> terms;
+  std::vector<torch::Tensor> parameters;
+  std::vector<NamedBuffer> buffers;  // saved with the checkpoint (normalisation)
+  // The weighted loss terms [terms] of one batch; the loop sums and backprops.
+  std::function<torch::Tensor(Random&, int64_t step)> step;
+};
+
+struct TrainLoopResult {
+  int64_t iterations = 0;  // done in this call
+  double first_loss = 0.0, final_loss = 0.0;  // first and last loss-log rows
+  double seconds = 0.0, ms_per_iteration = 0.0;
+  double ms_forward = 0.0, ms_backward = 0.0, ms_update = 0.0;
+};
+
+// Trains in `out_dir`; with `resume`, continues from OUT/NAME.ckpt when it
+// exists. Throws Error on a non-finite loss (naming the step and term) and on
+// a checkpoint of other settings.
+TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, bool resume);
+
+}  // namespace trajaug
