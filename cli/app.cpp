@@ -23,6 +23,7 @@
 #include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
 #include "train/lmm_trainer.h"
+#include "train/phase_trainer.h"
 
 namespace trajaug {
 
@@ -49,7 +50,8 @@ AugmentOptions augment_options(const YamlMap& m) {
 YamlMap load_config(const std::string& path) {
   if (path.empty()) return YamlMap::load_string("{}", "(no config)");
   YamlMap m = YamlMap::load_file(path);
-  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm"});
+  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm", "phases"});
+  PhaseOptions::from_yaml(m.map("phases"), PhaseOptions{});
   ImportOptions::from_yaml(m.map("import"), ImportOptions{});
   LmmTrainOptions::from_yaml(m.map("lmm"), LmmTrainOptions{});
   SynthOptions::from_yaml(m.map("synth"), SynthOptions{});
@@ -146,6 +148,15 @@ int run_cli(int argc, char** argv) {
   auto* o_bvh = exp->add_option("--bvh", exp_bvh, "output directory for one BVH per range");
   auto* o_holden = exp->add_option("--holden", exp_holden, "output database.bin (Motion-Matching layout)");
   o_bvh->excludes(o_holden);
+
+  // phases
+  auto* ph = app.add_subcommand("phases", "label every frame with DeepPhase phases (trains the periodic autoencoder)");
+  std::string ph_db, ph_out, ph_work;
+  bool ph_resume = false;
+  ph->add_option("--db", ph_db, ".tadb database")->required()->check(CLI::ExistingFile);
+  ph->add_option("--out", ph_out, "output .tadb with phases")->required();
+  ph->add_option("--work", ph_work, "checkpoint and loss-log folder (default: OUT.pae)");
+  ph->add_flag("--resume", ph_resume, "continue from the checkpoint in the work folder");
 
   // train lmm
   auto* train = app.add_subcommand("train", "train the neural controllers' networks");
@@ -267,6 +278,20 @@ int run_cli(int argc, char** argv) {
           write_coverage_density_csv(cov_out + "/" + name + ".coverage_density.csv", r);
         }
       }
+    } else if (*ph) {
+#ifdef TRAJAUG_HAVE_TORCH
+      PhaseOptions po = PhaseOptions::from_yaml(config.map("phases"), PhaseOptions{});
+      po.threads = g.threads > 0 ? g.threads : 1;
+      ensure_parent_dir(ph_out);
+      MotionDatabase db = load_tadb(ph_db);
+      const PhaseReport r = label_phases(db, po, ph_work.empty() ? ph_out + ".pae" : ph_work, ph_resume);
+      save_tadb(ph_out, db);
+      std::cout << describe_database(db);
+      spdlog::info("phases: wrote {} ({} frames, {} channels; loss {:.4g} -> {:.4g})", ph_out, db.num_frames,
+                   db.phases.channels, r.first_loss, r.final_loss);
+#else
+      fail("phases: this build has no LibTorch (configure with -DTRAJAUG_WITH_TORCH=ON)");
+#endif
     } else if (*train_lmm_cmd) {
 #ifdef TRAJAUG_HAVE_TORCH
       LmmTrainOptions lo = LmmTrainOptions::from_yaml(config.map("lmm"), LmmTrainOptions{});

@@ -52,6 +52,28 @@ std::string describe_database(const MotionDatabase& db) {
     for (int f = 0; f < db.num_frames; ++f) on += db.contact(f, c) ? 1 : 0;
     line(fmt::format("contact {}: {:.1f}% of frames", db.skeleton.names[db.contact_bones[c]], pct(on, db.num_frames)));
   }
+  if (!db.phases.empty()) {
+    const PhaseData& p = db.phases;
+    line(fmt::format("phases: {} channels over a {:.2f} s window", p.channels, p.window_s));
+    for (int c = 0; c < p.channels; ++c) {
+      // Mean frequency and amplitude over moving and over idle frames.
+      double fm = 0, am = 0, ai = 0;
+      int nm = 0, ni = 0;
+      for (int f = 0; f < db.num_frames; ++f) {
+        const size_t i = static_cast<size_t>(f) * p.channels + c;
+        if (db.gait_speed[f] == GaitSpeed::kIdle) {
+          ai += p.amplitude[i];
+          ++ni;
+        } else {
+          fm += p.frequency[i];
+          am += p.amplitude[i];
+          ++nm;
+        }
+      }
+      line(fmt::format("  channel {}: moving {:.2f} Hz, amplitude {:.3f}; idle amplitude {:.3f}", c,
+                       nm ? fm / nm : 0.0, nm ? am / nm : 0.0, ni ? ai / ni : 0.0));
+    }
+  }
   return out;
 }
 

@@ -35,3 +35,12 @@ lmm:
   iterations: {decompressor: 500000, stepper: 500000, projector: 500000}
   log_every: 100
   checkpoint_every: 10000
+phases:
+  # DeepPhase: 5 channels over a 2 s window; AdamW with cosine warm restarts.
+  channels: 5
+  window_s: 2.0
+  epochs: 30
+  learning_rate: 0.0001
+  weight_decay: 0.0001
+  restart_epochs: 10
+  restart_mult: 2.0

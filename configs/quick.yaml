@@ -32,3 +32,9 @@ lmm:
   iterations: {decompressor: 10000, stepper: 5000, projector: 5000}
   log_every: 100
   checkpoint_every: 1000
+phases:
+  channels: 5
+  window_s: 2.0
+  epochs: 10
+  restart_epochs: 10
+  learning_rate: 0.001

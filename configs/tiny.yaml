@@ -19,3 +19,8 @@ lmm:
   iterations: {decompressor: 300, stepper: 300, projector: 300}
   log_every: 10
   checkpoint_every: 100
+phases:
+  epochs: 3
+  restart_epochs: 3
+  learning_rate: 0.001
+  log_every: 20

@@ -87,6 +87,29 @@ void MotionDatabase::validate() const {
       if (!std::isfinite(w) || !(w > 0.0f)) fail("database: feature block weight {} is not positive", w);
     }
   }
+  if (!phases.empty()) {
+    const PhaseData& p = phases;
+    const size_t m = static_cast<size_t>(num_frames) * p.channels;
+    if (p.channels < 0 || p.channels > 256 || p.phase.size() != m || p.frequency.size() != m ||
+        p.amplitude.size() != m || p.offset.size() != m || p.manifold.size() != 2 * m) {
+      fail("database: phase arrays do not hold {} frames of {} channels", num_frames, p.channels);
+    }
+    if (!(p.window_s > 0.0f)) fail("database: phase window {} s is not positive", p.window_s);
+    for (size_t i = 0; i < m; ++i) {
+      if (!(p.phase[i] >= 0.0f && p.phase[i] < 1.0f) || !std::isfinite(p.frequency[i]) || !(p.amplitude[i] >= 0.0f) ||
+          !std::isfinite(p.amplitude[i]) || !std::isfinite(p.offset[i])) {
+        fail("database: frame {} phase channel {} is out of range (phase {}, frequency {}, amplitude {})",
+             i / p.channels, i % p.channels, p.phase[i], p.frequency[i], p.amplitude[i]);
+      }
+      const float s = p.amplitude[i] * std::sin(6.2831853f * p.phase[i]);
+      const float c = p.amplitude[i] * std::cos(6.2831853f * p.phase[i]);
+      if (!(std::abs(p.manifold[2 * i] - s) <= 1e-3f * (1.0f + p.amplitude[i])) ||
+          !(std::abs(p.manifold[2 * i + 1] - c) <= 1e-3f * (1.0f + p.amplitude[i]))) {
+        fail("database: frame {} phase channel {}: the manifold does not match phase and amplitude", i / p.channels,
+             i % p.channels);
+      }
+    }
+  }
   for (size_t i = 0; i < n; ++i) {
     const Quat& q = bone_rotations[i];
     if (!bone_positions[i].allFinite() || !bone_velocities[i].allFinite() || !bone_angular_velocities[i].allFinite() ||
@@ -129,12 +152,21 @@ void MotionDatabase::append(const MotionDatabase& o) {
   cat(gait_speed, o.gait_speed);
   cat(gait_direction, o.gait_direction);
   features = FeatureNormalisation{};  // the statistics of the parts do not describe the whole
+  phases = PhaseData{};               // nor do phases from separately trained autoencoders
   for (ClipRange r : o.ranges) {
     r.start += num_frames;
     r.stop += num_frames;
     ranges.push_back(r);
   }
   num_frames += o.num_frames;
+}
+
+void PhaseData::compute_manifold() {
+  manifold.resize(2 * phase.size());
+  for (size_t i = 0; i < phase.size(); ++i) {
+    manifold[2 * i] = amplitude[i] * std::sin(6.2831853f * phase[i]);
+    manifold[2 * i + 1] = amplitude[i] * std::cos(6.2831853f * phase[i]);
+  }
 }
 
 void database_world(const MotionDatabase& db, int frame, Vec3* pos, Quat* rot, Vec3* vel, Vec3* angvel) {

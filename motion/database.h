@@ -42,6 +42,22 @@ struct FeatureNormalisation {
   bool empty() const { return offset.empty(); }
 };
 
+// DeepPhase phases of every frame (`trajaug phases`), per channel c of
+// `channels`: [frame * channels + c]; the manifold [(frame * channels + c) * 2
+// + {0, 1}] = (A sin 2 pi phi, A cos 2 pi phi).
+struct PhaseData {
+  int channels = 0;
+  float window_s = 0.0f;         // the periodic autoencoder's window
+  std::vector<float> phase;      // in [0, 1)
+  std::vector<float> frequency;  // Hz
+  std::vector<float> amplitude;  // >= 0
+  std::vector<float> offset;
+  std::vector<float> manifold;
+  bool empty() const { return channels == 0; }
+  // Sets the manifold from phase and amplitude.
+  void compute_manifold();
+};
+
 struct MotionDatabase {
   Skeleton skeleton;  // bone 0 = "Simulation"; roles/contacts/mirror index this skeleton
   std::string profile;  // the skeleton profile it was imported with
@@ -59,6 +75,7 @@ struct MotionDatabase {
   std::vector<GaitDirection> gait_direction;  // per frame (idle frames: kForward)
   std::vector<ClipRange> ranges;
   FeatureNormalisation features;  // empty until a stage computes it (import, augment)
+  PhaseData phases;               // empty until `trajaug phases`; cleared by append()
 
   size_t index(int frame, int bone) const { return static_cast<size_t>(frame) * num_bones + bone; }
   int num_contacts() const { return static_cast<int>(contact_bones.size()); }

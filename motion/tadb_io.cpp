@@ -81,6 +81,15 @@ std::vector<uint8_t> serialize_tadb(const MotionDatabase& db) {
     w.put_array(fn.offset);
     w.put_array(fn.scale);
   }
+  const PhaseData& ph = db.phases;  // version 3
+  w.put<uint8_t>(ph.empty() ? 0 : 1);
+  if (!ph.empty()) {
+    w.put<uint32_t>(static_cast<uint32_t>(ph.channels));
+    w.put<float>(ph.window_s);
+    for (const std::vector<float>* v : {&ph.phase, &ph.frequency, &ph.amplitude, &ph.offset, &ph.manifold}) {
+      w.put_array(*v);
+    }
+  }
   auto& bytes = w.bytes();
   const uint64_t body = bytes.size() - kHeader;
   std::memcpy(bytes.data() + 8, &body, sizeof(body));
@@ -96,7 +105,7 @@ MotionDatabase deserialize_tadb(const uint8_t* data, size_t size, const std::str
   uint64_t body;
   std::memcpy(&version, data + 4, 4);
   std::memcpy(&body, data + 8, 8);
-  if (version != kTadbVersion && version != 1) {
+  if (version < 1 || version > kTadbVersion) {
     fail("{}: .tadb format version {}, this build reads versions 1 to {}; re-import the source", source, version, kTadbVersion);
   }
   if (body != size - kHeader - 4) {
@@ -178,6 +187,19 @@ MotionDatabase deserialize_tadb(const uint8_t* data, size_t size, const std::str
     if (dims == 0 || dims > 4096) fail("{}: corrupt: {} feature dimensions", source, dims);
     r.get_array(fn.offset, dims, "feature offsets");
     r.get_array(fn.scale, dims, "feature scales");
+  }
+  if (version >= 3 && r.get<uint8_t>("phase flag") != 0) {
+    PhaseData& ph = db.phases;
+    const uint32_t channels = r.get<uint32_t>("phase channel count");
+    if (channels == 0 || channels > 256) fail("{}: corrupt: {} phase channels", source, channels);
+    ph.channels = static_cast<int>(channels);
+    ph.window_s = r.get<float>("phase window");
+    const size_t m = static_cast<size_t>(db.num_frames) * channels;
+    r.get_array(ph.phase, m, "phases");
+    r.get_array(ph.frequency, m, "phase frequencies");
+    r.get_array(ph.amplitude, m, "phase amplitudes");
+    r.get_array(ph.offset, m, "phase offsets");
+    r.get_array(ph.manifold, 2 * m, "phase manifold");
   }
   if (r.remaining() != 0) fail("{}: corrupt: {} unexpected bytes after the ranges", source, r.remaining());
   try {

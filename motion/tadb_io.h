@@ -21,7 +21,7 @@ namespace trajaug {
 
 // Version 2 adds the optional feature normalisation after the ranges; version 1
 // files (without it) are still read.
-constexpr uint32_t kTadbVersion = 2;
+constexpr uint32_t kTadbVersion = 3;
 
 std::vector<uint8_t> serialize_tadb(const MotionDatabase& db);
 MotionDatabase deserialize_tadb(const uint8_t* data, size_t size, const std::string& source);

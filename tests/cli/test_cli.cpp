@@ -358,3 +358,28 @@ TEST(CliPipeline, TrainLmmWithTheTinyPreset) {
 }
 
 }  // namespace
+
+namespace {
+
+// `phases` with the tiny preset writes a database with phases that `info`
+// summarises, and keeps its checkpoint in OUT.pae.
+TEST(CliPipeline, PhasesWithTheTinyPreset) {
+  const std::string dir = temp_dir("phases");
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
+  ASSERT_EQ(run("--config " + cfg + " synth-capture --out " + dir + "/cap").code, 0);
+  ASSERT_EQ(run("--config " + cfg + " import " + dir + "/cap --profile lafan1 --out " + dir + "/src.tadb").code, 0);
+  const CliRun p = run("--config " + cfg + " phases --db " + dir + "/src.tadb --out " + dir + "/ph.tadb");
+#ifdef TRAJAUG_HAVE_TORCH
+  ASSERT_EQ(p.code, 0) << p.output;
+  EXPECT_NE(p.output.find("phases: 5 channels"), std::string::npos) << p.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/ph.tadb.pae/pae.ckpt"));
+  const CliRun i = run("info " + dir + "/ph.tadb");
+  ASSERT_EQ(i.code, 0) << i.output;
+  EXPECT_NE(i.output.find("channel 4"), std::string::npos) << i.output;
+#else
+  EXPECT_EQ(p.code, 1);
+  EXPECT_NE(p.output.find("no LibTorch"), std::string::npos) << p.output;
+#endif
+}
+
+}  // namespace

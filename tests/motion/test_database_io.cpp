@@ -718,23 +718,57 @@ TEST(TadbIo, FeatureNormalisationRoundTripsAndVersion1StillLoads) {
   EXPECT_EQ(back.features.trajectory_offsets, db.features.trajectory_offsets);
   EXPECT_EQ(back.features.offset, db.features.offset);
   EXPECT_EQ(back.features.scale, db.features.scale);
-  // A version-1 file is a version-2 file without the trailing feature flag.
-  std::vector<uint8_t> v2 = serialize_tadb(capture_db());
-  std::vector<uint8_t> v1(v2.begin(), v2.end() - 5);  // drop flag byte (0) and CRC
-  const uint32_t one = 1;
-  std::memcpy(v1.data() + 4, &one, 4);
-  const uint64_t body = v1.size() - 16;
-  std::memcpy(v1.data() + 8, &body, 8);
-  v1.resize(v1.size() + 4);
-  const uint32_t crc = crc32(v1.data(), v1.size() - 4);
-  std::memcpy(v1.data() + v1.size() - 4, &crc, 4);
-  write_bytes(dir.file("v1.tadb"), v1);
-  const MotionDatabase old = load_tadb(dir.file("v1.tadb"));
-  expect_identical(capture_db(), old);
-  EXPECT_TRUE(old.features.empty());
+  // A version-2 file is a version-3 file without the trailing phase flag, a
+  // version-1 file one without the feature flag as well.
+  const std::vector<uint8_t> v3 = serialize_tadb(capture_db());
+  for (uint32_t version : {2u, 1u}) {
+    std::vector<uint8_t> old_bytes(v3.begin(), v3.end() - 4 - (3 - version));  // drop flag bytes (0) and CRC
+    std::memcpy(old_bytes.data() + 4, &version, 4);
+    const uint64_t body = old_bytes.size() - 16;
+    std::memcpy(old_bytes.data() + 8, &body, 8);
+    old_bytes.resize(old_bytes.size() + 4);
+    const uint32_t crc = crc32(old_bytes.data(), old_bytes.size() - 4);
+    std::memcpy(old_bytes.data() + old_bytes.size() - 4, &crc, 4);
+    write_bytes(dir.file("old.tadb"), old_bytes);
+    const MotionDatabase old = load_tadb(dir.file("old.tadb"));
+    expect_identical(capture_db(), old);
+    EXPECT_TRUE(old.features.empty());
+    EXPECT_TRUE(old.phases.empty());
+  }
   // A bad stored scale is refused.
   db.features.scale[1] = 0.0f;
   expect_error([&] { save_tadb(path, db); }, {"feature normalisation"});
+}
+
+TEST(TadbIo, PhasesRoundTripAndInconsistentPhasesAreRefused) {
+  TempDir dir;
+  MotionDatabase db = capture_db();
+  PhaseData& p = db.phases;
+  p.channels = 2;
+  p.window_s = 2.0f;
+  const size_t m = static_cast<size_t>(db.num_frames) * 2;
+  for (size_t i = 0; i < m; ++i) {
+    p.phase.push_back(static_cast<float>((i * 37) % 100) / 100.0f);
+    p.frequency.push_back(1.9f);
+    p.amplitude.push_back(0.5f + 0.01f * static_cast<float>(i % 7));
+    p.offset.push_back(-0.1f);
+  }
+  p.compute_manifold();
+  const std::string path = dir.file("p.tadb");
+  save_tadb(path, db);
+  const MotionDatabase back = load_tadb(path);
+  EXPECT_EQ(back.phases.channels, 2);
+  EXPECT_EQ(back.phases.window_s, 2.0f);
+  EXPECT_EQ(back.phases.phase, p.phase);
+  EXPECT_EQ(back.phases.manifold, p.manifold);
+  // Appending clears phases: two autoencoders' phases do not describe the whole.
+  MotionDatabase both = back;
+  both.append(back);
+  EXPECT_TRUE(both.phases.empty());
+  db.phases.phase[3] = 1.5f;
+  expect_error([&] { save_tadb(path, db); }, {"phase"});
+  db.phases.phase[3] = 0.25f;  // now the manifold disagrees
+  expect_error([&] { save_tadb(path, db); }, {"manifold"});
 }
 
 }  // namespace

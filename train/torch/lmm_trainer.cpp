@@ -24,6 +24,7 @@
 #include "train/lmm_trainer.h"
 #include "train/torch/train_loop.h"
 #include "train/torch/kinematics.h"
+#include "train/torch/nearest.h"
 
 namespace trajaug {
 
@@ -456,6 +457,8 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   std::vector<uint32_t> all(static_cast<size_t>(d.frames));
   std::iota(all.begin(), all.end(), 0u);
   const FeatureIndex index(d.features, all);
+  const BatchNearest nearest_of(index);
+  std::vector<SearchResult> found;
 
   const int B = o.batch_size;
   std::vector<float> xhat(static_cast<size_t>(B) * nf), dist(B);
@@ -470,15 +473,18 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
                                crc32(lat.values.data(), lat.values.size() * sizeof(float)));
   spec.step = [&](Random& rng, int64_t) {
     // A frame's features plus noise of a random size; the target is the
-    // database's nearest frame to the noisy query (the exact KD-tree search).
+    // database's exact nearest frame to the noisy query (the KD-tree's answer,
+    // found for the whole batch at once: train/torch/nearest.h).
     for (int b = 0; b < B; ++b) {
       const float* x = d.features.row(rng.index(d.frames));
       const float sigma = static_cast<float>(rng.uniform());
       float* q = xhat.data() + static_cast<size_t>(b) * nf;
       for (int c = 0; c < nf; ++c) q[c] = x[c] + noise_std[c] * sigma * static_cast<float>(rng.normal());
-      const SearchResult best = index.search(q);
-      nearest[b] = best.frame;
-      dist[b] = std::sqrt(best.cost);
+    }
+    nearest_of.search(xhat.data(), B, found);
+    for (int b = 0; b < B; ++b) {
+      nearest[b] = found[b].frame;
+      dist[b] = std::sqrt(found[b].cost);
     }
     const Tensor Xhat = torch::from_blob(xhat.data(), {B, nf}, torch::kFloat32);
     const Tensor Dg = torch::from_blob(dist.data(), {B}, torch::kFloat32);

@@ -1,0 +1,187 @@
+// label_phases(): trains the DeepPhase periodic autoencoder on a database and
+// writes the phases of every frame (declared in train/phase_trainer.h).
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include "models/torch/pae.h"
+#include "motion/error.h"
+#include "motion/file_io.h"
+#include "motion/random.h"
+#include "train/phase_trainer.h"
+#include "train/torch/train_loop.h"
+
+namespace trajaug {
+
+namespace {
+
+using torch::Tensor;
+
+// Root-local joint velocities (world velocity of bones 1.. in the simulation
+// bone's frame), normalised per channel: [frames, 3 (bones - 1)].
+std::vector<float> joint_velocities(const MotionDatabase& db, std::vector<float>& mean, std::vector<float>& std_dev) {
+  const int J = db.num_bones, D = 3 * (J - 1);
+  std::vector<float> v(static_cast<size_t>(db.num_frames) * D);
+  std::vector<Vec3> wp(J), wv(J), wa(J);
+  std::vector<Quat> wr(J);
+  for (int f = 0; f < db.num_frames; ++f) {
+    database_world(db, f, wp.data(), wr.data(), wv.data(), wa.data());
+    const Quat inv = wr[0].conjugate();
+    for (int j = 1; j < J; ++j) {
+      const Vec3 l = inv * wv[j];
+      for (int k = 0; k < 3; ++k) v[static_cast<size_t>(f) * D + 3 * (j - 1) + k] = l[k];
+    }
+  }
+  mean.assign(D, 0.0f);
+  std_dev.assign(D, 1.0f);
+  for (int c = 0; c < D; ++c) {
+    double s = 0.0, s2 = 0.0;
+    for (int f = 0; f < db.num_frames; ++f) {
+      const double x = v[static_cast<size_t>(f) * D + c];
+      s += x;
+      s2 += x * x;
+    }
+    const double m = s / db.num_frames, sd = std::sqrt(std::max(0.0, s2 / db.num_frames - m * m));
+    mean[c] = static_cast<float>(m);
+    std_dev[c] = sd > 1e-6 ? static_cast<float>(sd) : 1.0f;  // a still channel stays unscaled
+  }
+  for (int f = 0; f < db.num_frames; ++f) {
+    for (int c = 0; c < D; ++c) {
+      float& x = v[static_cast<size_t>(f) * D + c];
+      x = (x - mean[c]) / std_dev[c];
+    }
+  }
+  return v;
+}
+
+// The window's frames for every frame: T samples `stride` frames apart,
+// centred, clamped to the frame's range.
+std::vector<int64_t> window_indices(const MotionDatabase& db, int T, int stride) {
+  std::vector<int64_t> idx(static_cast<size_t>(db.num_frames) * T);
+  const int h = T / 2;
+  for (const ClipRange& r : db.ranges) {
+    for (int f = r.start; f < r.stop; ++f) {
+      for (int t = 0; t < T; ++t) {
+        idx[static_cast<size_t>(f) * T + t] = std::clamp(f + (t - h) * stride, r.start, r.stop - 1);
+      }
+    }
+  }
+  return idx;
+}
+
+}  // namespace
+
+PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::string& work_dir, bool resume) {
+  o.validate();
+  db.validate();
+  if (db.num_bones < 2) fail("phases: the database has no joints besides the root");
+  const int T = o.window_samples(db.fps), stride = o.stride(db.fps);
+  if (db.num_frames < o.batch_size) fail("phases: {} frames, fewer than one batch of {}", db.num_frames, o.batch_size);
+  std::filesystem::create_directories(work_dir);
+  torch::set_num_threads(std::max(1, o.threads));
+  std::vector<float> mean, std_dev;
+  std::vector<float> vel = joint_velocities(db, mean, std_dev);
+  const int D = 3 * (db.num_bones - 1);
+  const Tensor V = torch::from_blob(vel.data(), {db.num_frames, D}, torch::kFloat32);
+  std::vector<int64_t> windows = window_indices(db, T, stride);
+  const Tensor W = torch::from_blob(windows.data(), {db.num_frames, T}, torch::kInt64);
+  auto batch_of = [&](const Tensor& frames) {  // [B] -> [B, D, T]
+    const Tensor idx = W.index_select(0, frames).reshape({-1});
+    return V.index_select(0, idx).view({frames.size(0), T, D}).permute({0, 2, 1}).contiguous();
+  };
+
+  PaeOptions po;
+  po.input_channels = D;
+  po.phase_channels = o.channels;
+  po.window = T;
+  po.sample_dt = static_cast<float>(stride) / db.fps;
+  torch::manual_seed(mix_seed(o.seed, 7));
+  Pae pae(po);
+
+  const int B = o.batch_size;
+  const int64_t per_epoch = db.num_frames / B;
+  TrainLoopSpec spec;
+  spec.name = "pae";
+  spec.label = "phases pae";
+  spec.iterations = per_epoch * o.epochs;
+  spec.checkpoint_every = o.checkpoint_every;
+  spec.log_every = o.log_every;
+  spec.seed = mix_seed(o.seed, 8);
+  spec.optimizer.kind = OptimizerKind::kAdamW;
+  spec.optimizer.amsgrad = false;
+  spec.optimizer.weight_decay = o.weight_decay;
+  const float lr0 = o.learning_rate;
+  const int64_t first_period = per_epoch * o.restart_epochs;
+  const float mult = o.restart_mult;
+  spec.learning_rate = [=](int64_t step) { return cosine_restart_lr(lr0, step, first_period, mult); };
+  spec.terms = {"reconstruction"};
+  spec.parameters = pae->parameters();
+  std::vector<float> norm = mean;
+  norm.insert(norm.end(), std_dev.begin(), std_dev.end());
+  spec.buffers = {{"input", norm}};
+  spec.signature = o.signature() + fmt::format(" frames={} data={:08x}", db.num_frames,
+                                               crc32(vel.data(), vel.size() * sizeof(float)));
+  // Epoch e visits the frames in the order of a shuffle seeded by (seed, e):
+  // a function of the step alone, so a resume continues the same order.
+  std::vector<int64_t> order(static_cast<size_t>(db.num_frames));
+  int64_t order_epoch = -1;
+  spec.step = [&](Random&, int64_t step) {
+    const int64_t epoch = step / per_epoch, k = step % per_epoch;
+    if (epoch != order_epoch) {
+      for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int64_t>(i);
+      Random shuffle(mix_seed(o.seed, 1000 + static_cast<uint64_t>(epoch)));
+      for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[static_cast<size_t>(shuffle.index(static_cast<int>(i + 1)))]);
+      order_epoch = epoch;
+    }
+    const Tensor frames = torch::from_blob(order.data() + k * B, {B}, torch::kInt64);
+    const Tensor x = batch_of(frames);
+    const PaeOutput out = pae->forward(x);
+    return torch::stack({(out.reconstruction - x).square().mean()});
+  };
+  spdlog::info("phases: {} frames, {} channels of joint velocity, window {} samples every {} frames ({:.2f} s), {} phase "
+               "channels, {} epochs",
+               db.num_frames, D, T, stride, T * po.sample_dt, o.channels, o.epochs);
+  const TrainLoopResult r = run_train_loop(spec, work_dir, resume);
+
+  // Label every frame from its centred window.
+  torch::NoGradGuard no_grad;
+  pae->eval();
+  PhaseData ph;
+  ph.channels = o.channels;
+  ph.window_s = T * po.sample_dt;
+  const size_t m = static_cast<size_t>(db.num_frames) * o.channels;
+  ph.phase.reserve(m);
+  auto append = [](std::vector<float>& to, const Tensor& t) {
+    const Tensor c = t.contiguous();
+    to.insert(to.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  };
+  for (int f = 0; f < db.num_frames; f += 512) {
+    const int n = std::min(512, db.num_frames - f);
+    const PaeOutput out = pae->forward(batch_of(torch::arange(f, f + n, torch::kInt64)));
+    append(ph.phase, out.phase - torch::floor(out.phase));  // (-0.5, 0.5] -> [0, 1)
+    append(ph.frequency, out.frequency);
+    append(ph.amplitude, out.amplitude);
+    append(ph.offset, out.offset);
+  }
+  for (float& p : ph.phase) {
+    if (!(p < 1.0f)) p = 0.0f;  // floor's rounding at -0
+  }
+  ph.compute_manifold();
+  db.phases = std::move(ph);
+  db.validate();
+  PhaseReport rep;
+  rep.iterations = r.iterations;
+  rep.first_loss = r.first_loss;
+  rep.final_loss = r.final_loss;
+  rep.ms_per_iteration = r.ms_per_iteration;
+  spdlog::info("phases: {} iterations ({:.1f} ms/it), reconstruction loss {:.4g} -> {:.4g}", r.iterations,
+               r.ms_per_iteration, r.first_loss, r.final_loss);
+  return rep;
+}
+
+}  // namespace trajaug
