@@ -23,6 +23,7 @@
 #include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
 #include "train/lmm_trainer.h"
+#include "train/mann_trainer.h"
 #include "train/phase_trainer.h"
 
 namespace trajaug {
@@ -50,7 +51,8 @@ AugmentOptions augment_options(const YamlMap& m) {
 YamlMap load_config(const std::string& path) {
   if (path.empty()) return YamlMap::load_string("{}", "(no config)");
   YamlMap m = YamlMap::load_file(path);
-  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm", "phases"});
+  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm", "phases", "mann"});
+  MannTrainOptions::from_yaml(m.map("mann"), MannTrainOptions{});
   PhaseOptions::from_yaml(m.map("phases"), PhaseOptions{});
   ImportOptions::from_yaml(m.map("import"), ImportOptions{});
   LmmTrainOptions::from_yaml(m.map("lmm"), LmmTrainOptions{});
@@ -170,6 +172,13 @@ int run_cli(int argc, char** argv) {
   train_lmm_cmd->add_option("--only", tl_only, "train only these: decompressor, stepper, projector")
       ->check(CLI::IsMember({"decompressor", "stepper", "projector"}));
   train_lmm_cmd->add_flag("--resume", tl_resume, "continue from the checkpoints in --out");
+
+  auto* train_mann_cmd = train->add_subcommand("mann", "train the phase-based MANN on a database with phases");
+  std::string tm_db, tm_out;
+  bool tm_resume = false;
+  train_mann_cmd->add_option("--db", tm_db, ".tadb database with phases (trajaug phases)")->required()->check(CLI::ExistingFile);
+  train_mann_cmd->add_option("--out", tm_out, "output directory (mann.bin, checkpoint, loss log)")->required();
+  train_mann_cmd->add_flag("--resume", tm_resume, "continue from the checkpoint in --out");
 
   try {
     app.parse(argc, argv);
@@ -291,6 +300,17 @@ int run_cli(int argc, char** argv) {
                    db.phases.channels, r.first_loss, r.final_loss);
 #else
       fail("phases: this build has no LibTorch (configure with -DTRAJAUG_WITH_TORCH=ON)");
+#endif
+    } else if (*train_mann_cmd) {
+#ifdef TRAJAUG_HAVE_TORCH
+      MannTrainOptions mo = MannTrainOptions::from_yaml(config.map("mann"), MannTrainOptions{});
+      mo.threads = g.threads > 0 ? g.threads : 1;
+      const MotionDatabase db = load_tadb(tm_db);
+      const MannTrainReport r = train_mann(db, mo, tm_out, tm_resume);
+      std::cout << fmt::format("mann: {} pairs, {} iterations, {:.2f} ms/it, loss {:.4g} -> {:.4g}\n", r.pairs,
+                               r.iterations, r.ms_per_iteration, r.first_loss, r.final_loss);
+#else
+      fail("train mann: this build has no LibTorch (configure with -DTRAJAUG_WITH_TORCH=ON)");
 #endif
     } else if (*train_lmm_cmd) {
 #ifdef TRAJAUG_HAVE_TORCH

@@ -44,3 +44,20 @@ phases:
   weight_decay: 0.0001
   restart_epochs: 10
   restart_mult: 2.0
+mann:
+  # Section 4.2.1: gating 128 over 8 experts, 3 layers of 512, ELU, dropout 0.3;
+  # L1 + 0.1 foot skating + 0.001 bone length; AdamW with warm restarts, lr 1e-3,
+  # batch 32, 250 epochs.
+  experts: 8
+  gating_hidden: 128
+  width: 512
+  layers: 3
+  dropout: 0.3
+  epochs: 250
+  batch_size: 32
+  learning_rate: 0.001
+  weight_decay: 0.0001
+  restart_epochs: 10
+  restart_mult: 2.0
+  foot_skating_weight: 0.1
+  bone_length_weight: 0.001

@@ -38,3 +38,8 @@ phases:
   epochs: 10
   restart_epochs: 10
   learning_rate: 0.001
+mann:
+  experts: 8
+  width: 512
+  epochs: 20
+  restart_epochs: 10

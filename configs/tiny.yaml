@@ -24,3 +24,10 @@ phases:
   restart_epochs: 3
   learning_rate: 0.001
   log_every: 20
+mann:
+  # Narrow experts and a few epochs: the mechanics in CI.
+  width: 128
+  epochs: 6
+  restart_epochs: 6
+  log_every: 20
+  checkpoint_every: 1000

@@ -362,8 +362,8 @@ TEST(CliPipeline, TrainLmmWithTheTinyPreset) {
 namespace {
 
 // `phases` with the tiny preset writes a database with phases that `info`
-// summarises, and keeps its checkpoint in OUT.pae.
-TEST(CliPipeline, PhasesWithTheTinyPreset) {
+// summarises, and keeps its checkpoint in OUT.pae; `train mann` trains on it.
+TEST(CliPipeline, PhasesAndMannWithTheTinyPreset) {
   const std::string dir = temp_dir("phases");
   const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
   ASSERT_EQ(run("--config " + cfg + " synth-capture --out " + dir + "/cap").code, 0);
@@ -376,6 +376,14 @@ TEST(CliPipeline, PhasesWithTheTinyPreset) {
   const CliRun i = run("info " + dir + "/ph.tadb");
   ASSERT_EQ(i.code, 0) << i.output;
   EXPECT_NE(i.output.find("channel 4"), std::string::npos) << i.output;
+  const CliRun m = run("--config " + cfg + " train mann --db " + dir + "/ph.tadb --out " + dir + "/mann");
+  ASSERT_EQ(m.code, 0) << m.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/mann/mann.bin"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/mann/mann_loss.csv"));
+  // A database without phases is refused with the step to take.
+  const CliRun no = run("--config " + cfg + " train mann --db " + dir + "/src.tadb --out " + dir + "/mann2");
+  EXPECT_EQ(no.code, 1);
+  EXPECT_NE(no.output.find("trajaug phases"), std::string::npos) << no.output;
 #else
   EXPECT_EQ(p.code, 1);
   EXPECT_NE(p.output.find("no LibTorch"), std::string::npos) << p.output;

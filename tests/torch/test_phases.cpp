@@ -37,7 +37,7 @@ PhaseOptions test_options() {
 
 // The procedural capture (its step frequency known per frame), labelled once.
 const Labelled& labelled() {
-  static const Labelled l = [] {
+  static const Labelled l = [] {  // built once per process
     Progress::set_enabled(false);
     Labelled r;
     SynthOptions s;
@@ -88,8 +88,7 @@ int dominant_channel(const PhaseData& p, int frame) {
 // One gait cycle is two steps (left and right): a joint's velocity repeats
 // once per cycle, so the autoencoder's dominant frequency is the cycle
 // frequency, half the generator's step frequency (steps per second).
-TEST(Phases, DominantFrequencyMatchesTheGeneratorsGaitCycle) {
-  const Labelled& l = labelled();
+void check_dominant_frequency(const Labelled& l) {
   const PhaseData& p = l.db.phases;
   ASSERT_EQ(p.channels, 5);
   const std::vector<int> frames = steady_frames(l);
@@ -103,13 +102,12 @@ TEST(Phases, DominantFrequencyMatchesTheGeneratorsGaitCycle) {
   std::sort(err.begin(), err.end());
   const float median = err[err.size() / 2];
   const float within = static_cast<float>(std::lower_bound(err.begin(), err.end(), 0.1f) - err.begin()) / err.size();
-  RecordProperty("median_relative_error", std::to_string(median));
-  RecordProperty("fraction_within_10pct", std::to_string(within));
+  ::testing::Test::RecordProperty("median_relative_error", std::to_string(median));
+  ::testing::Test::RecordProperty("fraction_within_10pct", std::to_string(within));
   EXPECT_LT(median, 0.1f);
 }
 
-TEST(Phases, PhaseAdvancesSteadilyOnSteadyGait) {
-  const Labelled& l = labelled();
+void check_phase_advances(const Labelled& l) {
   const PhaseData& p = l.db.phases;
   const std::vector<int> frames = steady_frames(l);
   int forward = 0, total = 0;
@@ -125,12 +123,11 @@ TEST(Phases, PhaseAdvancesSteadilyOnSteadyGait) {
   ASSERT_GT(total, 1000);
   // One direction throughout (either sign is a valid orientation of the manifold).
   const float share = std::max(forward, total - forward) / static_cast<float>(total);
-  RecordProperty("monotonic_share", std::to_string(share));
+  ::testing::Test::RecordProperty("monotonic_share", std::to_string(share));
   EXPECT_GT(share, 0.95f);
 }
 
-TEST(Phases, IdleFramesHaveASmallManifold) {
-  const Labelled& l = labelled();
+void check_idle_manifold(const Labelled& l) {
   const PhaseData& p = l.db.phases;
   double idle = 0.0, moving = 0.0;
   int ni = 0, nm = 0;
@@ -147,12 +144,11 @@ TEST(Phases, IdleFramesHaveASmallManifold) {
   }
   ASSERT_GT(ni, 100);
   ASSERT_GT(nm, 1000);
-  RecordProperty("idle_over_moving_amplitude", std::to_string((idle / ni) / (moving / nm)));
+  ::testing::Test::RecordProperty("idle_over_moving_amplitude", std::to_string((idle / ni) / (moving / nm)));
   EXPECT_LT(idle / ni, 0.3 * moving / nm);
 }
 
-TEST(Phases, PhasesSurviveTheDatabaseFile) {
-  const Labelled& l = labelled();
+void check_file_round_trip(const Labelled& l) {
   const std::string dir = temp_dir("file");
   std::filesystem::create_directories(dir);
   save_tadb(dir + "/p.tadb", l.db);
@@ -160,6 +156,29 @@ TEST(Phases, PhasesSurviveTheDatabaseFile) {
   EXPECT_EQ(back.phases.phase, l.db.phases.phase);
   EXPECT_EQ(back.phases.frequency, l.db.phases.frequency);
   std::filesystem::remove_all(dir);
+}
+
+// One training (about a minute), every property checked on it: the dominant
+// channel's frequency is the gait cycle's, the phase advances one way on steady
+// gait, standing frames have a small manifold, and the phases survive the file.
+TEST(Phases, LabelTheProceduralCaptureFaithfully) {
+  const Labelled& l = labelled();
+  {
+    SCOPED_TRACE("dominant frequency");
+    check_dominant_frequency(l);
+  }
+  {
+    SCOPED_TRACE("phase advance");
+    check_phase_advances(l);
+  }
+  {
+    SCOPED_TRACE("idle manifold");
+    check_idle_manifold(l);
+  }
+  {
+    SCOPED_TRACE("file");
+    check_file_round_trip(l);
+  }
 }
 
 TEST(Phases, ResumeGivesTheSameBytes) {

@@ -1,0 +1,178 @@
+#include "models/mann.h"
+
+#include <cmath>
+
+#include "motion/error.h"
+#include "motion/file_io.h"
+
+namespace trajaug {
+
+namespace {
+
+constexpr char kMagic[4] = {'T', 'A', 'M', 'N'};
+constexpr uint32_t kVersion = 1;
+
+void put_matrix(BinaryWriter& w, const Eigen::MatrixXf& m) {
+  w.put<uint32_t>(static_cast<uint32_t>(m.rows()));
+  w.put<uint32_t>(static_cast<uint32_t>(m.cols()));
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> r = m;
+  w.put_bytes(r.data(), sizeof(float) * static_cast<size_t>(r.size()));
+}
+Eigen::MatrixXf get_matrix(BinaryReader& r, const char* what) {
+  const uint32_t rows = r.get<uint32_t>(what), cols = r.get<uint32_t>(what);
+  if (rows > 65536 || cols > 65536) fail("{}: corrupt: {} is {} x {}", r.source(), what, rows, cols);
+  std::vector<float> v;
+  r.get_array(v, static_cast<size_t>(rows) * cols, what);
+  return Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(v.data(), rows, cols);
+}
+void put_vector(BinaryWriter& w, const Eigen::VectorXf& v) {
+  w.put<uint32_t>(static_cast<uint32_t>(v.size()));
+  w.put_bytes(v.data(), sizeof(float) * static_cast<size_t>(v.size()));
+}
+Eigen::VectorXf get_vector(BinaryReader& r, const char* what) {
+  const uint32_t n = r.get<uint32_t>(what);
+  if (n > 1u << 24) fail("{}: corrupt: {} has {} values", r.source(), what, n);
+  std::vector<float> v;
+  r.get_array(v, n, what);
+  return Eigen::Map<Eigen::VectorXf>(v.data(), n);
+}
+template <typename T>
+void put_ints(BinaryWriter& w, const std::vector<T>& v) {
+  w.put<uint32_t>(static_cast<uint32_t>(v.size()));
+  for (T x : v) w.put<int32_t>(static_cast<int32_t>(x));
+}
+std::vector<int> get_ints(BinaryReader& r, const char* what) {
+  const uint32_t n = r.get<uint32_t>(what);
+  if (n > 4096) fail("{}: corrupt: {} has {} values", r.source(), what, n);
+  std::vector<int> v;
+  for (uint32_t i = 0; i < n; ++i) v.push_back(r.get<int32_t>(what));
+  return v;
+}
+void check(const Eigen::MatrixXf& m, int rows, int cols, const char* what) {
+  if (m.rows() != rows || m.cols() != cols) fail("mann: {} is {} x {}, expected {} x {}", what, m.rows(), m.cols(), rows, cols);
+  if (!m.allFinite()) fail("mann: {} has a non-finite value", what);
+}
+
+}  // namespace
+
+void MannNet::validate() const {
+  const MannLayout& l = layout;
+  if (l.bones < 2 || l.channels < 1 || l.contacts < 0) fail("mann: layout of {} bones, {} channels", l.bones, l.channels);
+  if (static_cast<int>(skeleton_parents.size()) != l.bones || static_cast<int>(bone_lengths.size()) != l.bones ||
+      static_cast<int>(contact_bones.size()) != l.contacts) {
+    fail("mann: skeleton data does not fit {} bones and {} contacts", l.bones, l.contacts);
+  }
+  for (int j = 1; j < l.bones; ++j) {
+    if (skeleton_parents[j] < 0 || skeleton_parents[j] >= j) fail("mann: bone {} has parent {}", j, skeleton_parents[j]);
+  }
+  if (experts < 1 || weights.empty() || weights.size() != biases.size()) fail("mann: {} experts, {} layers", experts, weights.size());
+  check(gating_w0, static_cast<int>(gating_b0.size()), l.g_size(), "gating layer 0");
+  check(gating_w1, experts, static_cast<int>(gating_b0.size()), "gating layer 1");
+  check(gating_b1, experts, 1, "gating bias 1");
+  int in = l.x_size();
+  for (size_t k = 0; k < weights.size(); ++k) {
+    if (static_cast<int>(weights[k].size()) != experts || static_cast<int>(biases[k].size()) != experts) {
+      fail("mann: layer {} has {} experts, expected {}", k, weights[k].size(), experts);
+    }
+    const int out = static_cast<int>(weights[k][0].rows());
+    for (int e = 0; e < experts; ++e) {
+      check(weights[k][e], out, in, "a motion layer");
+      check(biases[k][e], out, 1, "a motion bias");
+    }
+    in = out;
+  }
+  if (in != l.y_size()) fail("mann: the last layer gives {} outputs, the layout needs {}", in, l.y_size());
+  check(x_mean, l.x_size(), 1, "input mean");
+  check(x_std, l.x_size(), 1, "input std");
+  check(g_mean, l.g_size(), 1, "gating mean");
+  check(g_std, l.g_size(), 1, "gating std");
+  check(y_mean, l.y_size(), 1, "output mean");
+  check(y_std, l.y_size(), 1, "output std");
+  if ((x_std.array() <= 0.0f).any() || (g_std.array() <= 0.0f).any()) fail("mann: an input std is not positive");
+}
+
+void MannNet::evaluate(const float* x, const float* g, float* y, std::vector<float>* alpha_out) const {
+  const MannLayout& l = layout;
+  const Eigen::VectorXf gn = (Eigen::Map<const Eigen::VectorXf>(g, l.g_size()) - g_mean).cwiseQuotient(g_std);
+  Eigen::VectorXf h = gating_w0 * gn + gating_b0;
+  h = h.unaryExpr([](float v) { return v > 0.0f ? v : std::expm1(v); });
+  Eigen::VectorXf a = gating_w1 * h + gating_b1;
+  a = (a.array() - a.maxCoeff()).exp();
+  a /= a.sum();
+  Eigen::VectorXf v = (Eigen::Map<const Eigen::VectorXf>(x, l.x_size()) - x_mean).cwiseQuotient(x_std);
+  for (size_t k = 0; k < weights.size(); ++k) {
+    Eigen::VectorXf o = Eigen::VectorXf::Zero(weights[k][0].rows());
+    for (int e = 0; e < experts; ++e) o.noalias() += a[e] * (weights[k][e] * v + biases[k][e]);
+    if (k + 1 < weights.size()) o = o.unaryExpr([](float t) { return t > 0.0f ? t : std::expm1(t); });
+    v = std::move(o);
+  }
+  Eigen::Map<Eigen::VectorXf>(y, l.y_size()) = v.cwiseProduct(y_std) + y_mean;
+  if (alpha_out) alpha_out->assign(a.data(), a.data() + a.size());
+}
+
+void write_mann(const std::string& path, const MannNet& n) {
+  n.validate();
+  BinaryWriter w;
+  w.put<int32_t>(n.layout.bones);
+  w.put<int32_t>(n.layout.channels);
+  w.put<int32_t>(n.layout.contacts);
+  w.put<float>(n.fps);
+  put_ints(w, n.skeleton_parents);
+  put_ints(w, n.contact_bones);
+  put_vector(w, Eigen::Map<const Eigen::VectorXf>(n.bone_lengths.data(), n.bone_lengths.size()));
+  w.put<int32_t>(n.experts);
+  put_matrix(w, n.gating_w0);
+  put_vector(w, n.gating_b0);
+  put_matrix(w, n.gating_w1);
+  put_vector(w, n.gating_b1);
+  w.put<uint32_t>(static_cast<uint32_t>(n.weights.size()));
+  for (size_t k = 0; k < n.weights.size(); ++k) {
+    for (int e = 0; e < n.experts; ++e) {
+      put_matrix(w, n.weights[k][e]);
+      put_vector(w, n.biases[k][e]);
+    }
+  }
+  for (const Eigen::VectorXf* v : {&n.x_mean, &n.x_std, &n.g_mean, &n.g_std, &n.y_mean, &n.y_std}) put_vector(w, *v);
+  write_framed_file(path, kMagic, kVersion, w.bytes());
+}
+
+MannNet read_mann(const std::string& path) {
+  const std::vector<uint8_t> body = read_framed_file(path, kMagic, "trajaug MANN network", kVersion, kVersion, nullptr,
+                                                     int64_t{4} << 30);
+  BinaryReader r(body.data(), body.size(), path);
+  MannNet n;
+  n.layout.bones = r.get<int32_t>("bones");
+  n.layout.channels = r.get<int32_t>("channels");
+  n.layout.contacts = r.get<int32_t>("contacts");
+  n.fps = r.get<float>("fps");
+  n.skeleton_parents = get_ints(r, "parents");
+  n.contact_bones = get_ints(r, "contact bones");
+  const Eigen::VectorXf lengths = get_vector(r, "bone lengths");
+  n.bone_lengths.assign(lengths.data(), lengths.data() + lengths.size());
+  n.experts = r.get<int32_t>("experts");
+  if (n.experts < 1 || n.experts > 1024) fail("{}: corrupt: {} experts", path, n.experts);
+  n.gating_w0 = get_matrix(r, "gating weights");
+  n.gating_b0 = get_vector(r, "gating bias");
+  n.gating_w1 = get_matrix(r, "gating weights");
+  n.gating_b1 = get_vector(r, "gating bias");
+  const uint32_t layers = r.get<uint32_t>("layer count");
+  if (layers < 1 || layers > 64) fail("{}: corrupt: {} layers", path, layers);
+  n.weights.resize(layers);
+  n.biases.resize(layers);
+  for (uint32_t k = 0; k < layers; ++k) {
+    for (int e = 0; e < n.experts; ++e) {
+      n.weights[k].push_back(get_matrix(r, "motion weights"));
+      n.biases[k].push_back(get_vector(r, "motion bias"));
+    }
+  }
+  for (Eigen::VectorXf* v : {&n.x_mean, &n.x_std, &n.g_mean, &n.g_std, &n.y_mean, &n.y_std}) *v = get_vector(r, "normalisation");
+  if (r.remaining() != 0) fail("{}: corrupt: {} trailing bytes", path, r.remaining());
+  try {
+    n.validate();
+  } catch (const Error& e) {
+    fail("{}: {}", path, e.what());
+  }
+  return n;
+}
+
+}  // namespace trajaug

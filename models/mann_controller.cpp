@@ -1,0 +1,180 @@
+#include "models/mann_controller.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "models/mann_dataset.h"
+#include "motion/error.h"
+
+namespace trajaug {
+
+namespace {
+constexpr int kHistory = MannLayout::kPast * MannLayout::kTrajectoryStride;  // 60 frames
+constexpr int kPhaseHistory = MannLayout::kPast * MannLayout::kPhaseStride;  // 12 frames
+}  // namespace
+
+MannController::MannController(const MannNet& net, const MannControllerOptions& options)
+    : net_(net), options_(options) {
+  net_.validate();
+  const MannLayout& l = net_.layout;
+  x_.resize(l.x_size());
+  g_.resize(l.g_size());
+  y_.resize(l.y_size());
+  for (int j = 1; j <= MannLayout::kPast; ++j) {
+    offsets_.push_back(j * MannLayout::kTrajectoryStride - 1);
+    offsets_.push_back(j * MannLayout::kTrajectoryStride);
+  }
+  out_.positions.assign(l.bones, Vec3::Zero());
+  out_.rotations.assign(l.bones, Quat::Identity());
+  out_.velocities.assign(l.bones, Vec3::Zero());
+  out_.angular_velocities.assign(l.bones, Vec3::Zero());
+  out_.contacts.assign(l.contacts, 0);
+  Pose rest = out_;
+  reset(rest);
+}
+
+void MannController::reset(const Pose& pose) {
+  const MannLayout& l = net_.layout;
+  if (pose.num_bones() != l.bones) fail("mann: a pose of {} bones for a net of {}", pose.num_bones(), l.bones);
+  root_pos_ = Vec3(pose.positions[0].x(), 0.0f, pose.positions[0].z());
+  root_rot_ = quat_yaw(yaw_of(pose.rotations[0] * Vec3::UnitZ()));
+  root_vel_ = Vec3::Zero();
+  sim_ = SimulationState{};
+  sim_.position = root_pos_;
+  sim_.rotation = root_rot_;
+  // The pose in the root frame (FK of the local pose, root at the origin).
+  std::vector<Vec3> wp(l.bones), wv(l.bones, Vec3::Zero());
+  std::vector<Quat> wr(l.bones);
+  std::vector<Vec3> local_pos = pose.positions;
+  std::vector<Quat> local_rot = pose.rotations;
+  local_pos[0] = Vec3::Zero();
+  local_rot[0] = Quat::Identity();
+  forward_kinematics(net_.skeleton_parents, local_pos.data(), local_rot.data(), wp.data(), wr.data());
+  root_frame_pose(wp, wr, wv, pose_);
+  history_.assign(kHistory, RootSample{root_pos_, root_rot_ * Vec3::UnitZ(), Vec3::Zero(), 0});
+  phase_.assign(l.channels, 0.0f);
+  frequency_.assign(l.channels, 0.0f);
+  amplitude_.assign(l.channels, 0.0f);
+  phase_history_.assign(kPhaseHistory, std::vector<float>(2 * l.channels, 0.0f));
+  for (int k = 0; k < MannLayout::kPast; ++k) {
+    predicted_.traj_pos[k] = Vec3::Zero();
+    predicted_.traj_dir[k] = Vec3::UnitZ();
+    predicted_.traj_vel[k] = Vec3::Zero();
+  }
+  clamped_ = 0;
+  write_pose();
+}
+
+const Pose& MannController::step(const ControlInput& input) {
+  const MannLayout& l = net_.layout;
+  const float fps = net_.fps, dt = 1.0f / fps;
+  const int C = l.channels;
+  simulate(sim_, input, options_.simulation, dt);
+  predict(sim_, input, options_.simulation, fps, offsets_, desired_pos_, desired_rot_);
+  const Quat inv = root_rot_.conjugate();
+  // Past and current trajectory from the history, in the current root frame.
+  for (int k = 0; k < MannLayout::kPast; ++k) {
+    const RootSample& s = history_[static_cast<size_t>(k * MannLayout::kTrajectoryStride)];
+    in_.traj_pos[k] = inv * (s.position - root_pos_);
+    in_.traj_dir[k] = inv * s.direction;
+    in_.traj_vel[k] = inv * s.velocity;
+    in_.traj_gait[k] = s.gait;
+  }
+  const int cur = MannLayout::kPast;
+  in_.traj_pos[cur] = Vec3::Zero();
+  in_.traj_dir[cur] = Vec3::UnitZ();
+  in_.traj_vel[cur] = inv * root_vel_;
+  in_.traj_gait[cur] = input.gait_class();
+  // Future: the network's last prediction blended toward the user's.
+  for (int j = 1; j <= MannLayout::kPast; ++j) {
+    const Vec3 p = inv * (desired_pos_[2 * j - 1] - root_pos_);
+    const Vec3 d = inv * (desired_rot_[2 * j - 1] * Vec3::UnitZ());
+    const Vec3 v = inv * ((desired_pos_[2 * j - 1] - desired_pos_[2 * j - 2]) * fps);
+    const float a = 1.0f - std::pow(1.0f - static_cast<float>(j) / MannLayout::kPast, options_.trajectory_bias);
+    const int k = cur + j;
+    in_.traj_pos[k] = (1.0f - a) * predicted_.traj_pos[j - 1] + a * Vec3(p.x(), 0.0f, p.z());
+    Vec3 dir = (1.0f - a) * predicted_.traj_dir[j - 1] + a * Vec3(d.x(), 0.0f, d.z());
+    in_.traj_dir[k] = dir.norm() > 1e-6f ? dir.normalized() : Vec3::UnitZ();
+    in_.traj_vel[k] = (1.0f - a) * predicted_.traj_vel[j - 1] + a * Vec3(v.x(), 0.0f, v.z());
+    in_.traj_gait[k] = input.gait_class();
+  }
+  in_.pose = pose_;
+  // Gating: past manifold from the history, the future extrapolated.
+  in_.manifold.resize(static_cast<size_t>(l.g_size()));
+  for (int k = 0; k < MannLayout::kSamples; ++k) {
+    const int o = (k - MannLayout::kPast) * MannLayout::kPhaseStride;
+    float* m = in_.manifold.data() + static_cast<size_t>(k) * 2 * C;
+    if (o < 0) {
+      const std::vector<float>& h = phase_history_[static_cast<size_t>(kPhaseHistory + o)];
+      std::copy(h.begin(), h.end(), m);
+    } else {
+      extrapolate_manifold(phase_.data(), frequency_.data(), amplitude_.data(), C, o / fps, m);
+    }
+  }
+  encode_mann_input(l, in_, x_.data(), g_.data());
+  net_.evaluate(x_.data(), g_.data(), y_.data(), &alpha_);
+  for (int i = 0; i < l.y_size(); ++i) {
+    const float lo = net_.y_mean[i] - options_.clamp_sigmas * net_.y_std[i];
+    const float hi = net_.y_mean[i] + options_.clamp_sigmas * net_.y_std[i];
+    if (!(y_[i] >= lo && y_[i] <= hi)) {  // also a NaN
+      y_[i] = std::isnan(y_[i]) ? net_.y_mean[i] : std::clamp(y_[i], lo, hi);
+      ++clamped_;
+    }
+  }
+  decode_mann_output(l, y_.data(), predicted_);
+
+  // History, then the root's motion to the next frame.
+  history_.pop_front();
+  history_.push_back(RootSample{root_pos_, root_rot_ * Vec3::UnitZ(), root_vel_, input.gait_class()});
+  std::vector<float> m(2 * C);
+  extrapolate_manifold(phase_.data(), frequency_.data(), amplitude_.data(), C, 0.0f, m.data());
+  phase_history_.pop_front();
+  phase_history_.push_back(m);
+  const Vec3 step_world = root_rot_ * Vec3(predicted_.dx, 0.0f, predicted_.dz);
+  root_pos_ += step_world;
+  root_vel_ = step_world * fps;
+  root_rot_ = (quat_yaw(predicted_.dyaw) * root_rot_).normalized();
+  for (int c = 0; c < C; ++c) {
+    const float s = predicted_.manifold[2 * c], co = predicted_.manifold[2 * c + 1];
+    amplitude_[c] = std::hypot(s, co);
+    float p = std::atan2(s, co) / 6.2831853f;
+    phase_[c] = p - std::floor(p);
+    frequency_[c] = std::max(0.0f, predicted_.frequency[c]);
+  }
+  pose_ = predicted_.pose;
+  // Keep the simulation near the character.
+  Vec3 d = sim_.position - root_pos_;
+  d.y() = 0.0f;
+  if (d.norm() > 0.15f) sim_.position = root_pos_ + d.normalized() * 0.15f;
+  write_pose();
+  return out_;
+}
+
+void MannController::write_pose() {
+  const MannLayout& l = net_.layout;
+  out_.positions[0] = root_pos_;
+  out_.rotations[0] = root_rot_;
+  out_.velocities[0] = root_vel_;
+  out_.angular_velocities[0] = Vec3(0.0f, predicted_.dyaw * net_.fps, 0.0f);
+  // Root-frame rotations and positions back to parent-local ones.
+  std::vector<Quat> r(l.bones, Quat::Identity());
+  std::vector<Vec3> p(l.bones, Vec3::Zero()), v(l.bones, Vec3::Zero());
+  for (int j = 1; j < l.bones; ++j) {
+    r[j] = quat_from_6d(pose_.rotation[j - 1]);
+    p[j] = pose_.position[j - 1];
+    v[j] = pose_.velocity[j - 1];
+  }
+  for (int j = 1; j < l.bones; ++j) {
+    const int q = net_.skeleton_parents[j];
+    const Quat pinv = r[q].conjugate();
+    out_.rotations[j] = (pinv * r[j]).normalized();
+    out_.positions[j] = pinv * (p[j] - p[q]);
+    out_.velocities[j] = pinv * (v[j] - v[q]);  // relative velocity in the parent frame (no rotational term)
+    out_.angular_velocities[j] = Vec3::Zero();
+  }
+  for (int c = 0; c < l.contacts; ++c) {
+    out_.contacts[c] = predicted_.contacts.size() > static_cast<size_t>(c) && predicted_.contacts[c] > 0.5f ? 1 : 0;
+  }
+}
+
+}  // namespace trajaug

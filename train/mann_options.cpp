@@ -1,0 +1,55 @@
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "motion/error.h"
+#include "motion/yaml_config.h"
+#include "train/mann_trainer.h"
+
+namespace trajaug {
+
+MannTrainOptions MannTrainOptions::from_yaml(const YamlMap& m, MannTrainOptions d) {
+  m.expect_keys({"experts", "gating_hidden", "width", "layers", "dropout", "epochs", "batch_size", "learning_rate",
+                 "weight_decay", "restart_epochs", "restart_mult", "foot_skating_weight", "bone_length_weight",
+                 "checkpoint_every", "log_every", "seed"});
+  d.experts = m.integer("experts", d.experts, 1, 64);
+  d.gating_hidden = m.integer("gating_hidden", d.gating_hidden, 1, 4096);
+  const int width = m.integer("width", d.hidden.empty() ? 512 : d.hidden[0], 1, 8192);
+  const int layers = m.integer("layers", static_cast<int>(d.hidden.size()) + 1, 1, 16);
+  d.hidden.assign(static_cast<size_t>(layers - 1), width);
+  d.dropout = static_cast<float>(m.number("dropout", d.dropout, 0.0, 0.95));
+  d.epochs = m.integer("epochs", d.epochs, 1, 1 << 20);
+  d.batch_size = m.integer("batch_size", d.batch_size, 1, 1 << 16);
+  d.learning_rate = static_cast<float>(m.number("learning_rate", d.learning_rate, 1e-12, 10.0));
+  d.weight_decay = static_cast<float>(m.number("weight_decay", d.weight_decay, 0.0, 1.0));
+  d.restart_epochs = m.integer("restart_epochs", d.restart_epochs, 1, 1 << 20);
+  d.restart_mult = static_cast<float>(m.number("restart_mult", d.restart_mult, 1.0, 100.0));
+  d.foot_skating_weight = static_cast<float>(m.number("foot_skating_weight", d.foot_skating_weight, 0.0, 1e6));
+  d.bone_length_weight = static_cast<float>(m.number("bone_length_weight", d.bone_length_weight, 0.0, 1e6));
+  d.checkpoint_every = m.integer64("checkpoint_every", d.checkpoint_every, 1, int64_t{1} << 40);
+  d.log_every = m.integer("log_every", d.log_every, 1, 1 << 24);
+  d.seed = static_cast<uint64_t>(m.integer64("seed", static_cast<int64_t>(d.seed), 0, int64_t{1} << 53));
+  try {
+    d.validate();
+  } catch (const Error& e) {
+    fail("{}: {}", m.source(), e.what());
+  }
+  return d;
+}
+
+void MannTrainOptions::validate() const {
+  if (experts < 1 || gating_hidden < 1 || epochs < 1 || batch_size < 1 || restart_epochs < 1) {
+    fail("mann: experts, gating width, epochs, batch size and restart period must be positive");
+  }
+  if (!(dropout >= 0.0f && dropout < 1.0f)) fail("mann: dropout {} must be in [0, 1)", dropout);
+  if (!(restart_mult >= 1.0f)) fail("mann: restart multiplier {} must be at least 1", restart_mult);
+}
+
+std::string MannTrainOptions::signature() const {
+  return fmt::format(
+      "mann experts={} gating={} hidden=[{}] dropout={:a} batch={} lr={:a} wd={:a} restart={} mult={:a} fs={:a} bl={:a} "
+      "seed={}",
+      experts, gating_hidden, fmt::join(hidden, ","), dropout, batch_size, learning_rate, weight_decay, restart_epochs,
+      restart_mult, foot_skating_weight, bone_length_weight, seed);
+}
+
+}  // namespace trajaug

@@ -1,0 +1,169 @@
+// train_mann(): the phase-based MANN training loop (declared in train/mann_trainer.h).
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include "models/mann_dataset.h"
+#include "models/torch/mann_module.h"
+#include "motion/error.h"
+#include "motion/file_io.h"
+#include "train/mann_trainer.h"
+#include "train/phase_trainer.h"
+#include "train/torch/train_loop.h"
+
+namespace trajaug {
+
+namespace {
+
+using torch::Tensor;
+
+// Per-column mean and std (a still column: std 1).
+void column_stats(const std::vector<float>& v, int cols, Eigen::VectorXf& mean, Eigen::VectorXf& std_dev) {
+  const size_t rows = v.size() / cols;
+  std::vector<double> s(cols, 0.0), s2(cols, 0.0);
+  for (size_t r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const double x = v[r * cols + c];
+      s[c] += x;
+      s2[c] += x * x;
+    }
+  }
+  mean.resize(cols);
+  std_dev.resize(cols);
+  for (int c = 0; c < cols; ++c) {
+    const double m = s[c] / rows, sd = std::sqrt(std::max(0.0, s2[c] / rows - m * m));
+    mean[c] = static_cast<float>(m);
+    std_dev[c] = sd > 1e-5 ? static_cast<float>(sd) : 1.0f;
+  }
+}
+
+Tensor normalised(std::vector<float>& v, int cols, const Eigen::VectorXf& mean, const Eigen::VectorXf& std_dev) {
+  const size_t rows = v.size() / cols;
+  for (size_t r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) v[r * cols + c] = (v[r * cols + c] - mean[c]) / std_dev[c];
+  }
+  return torch::from_blob(v.data(), {static_cast<int64_t>(rows), cols}, torch::kFloat32);
+}
+
+Tensor to_tensor(const Eigen::VectorXf& v) {
+  return torch::from_blob(const_cast<float*>(v.data()), {v.size()}, torch::kFloat32).clone();
+}
+
+}  // namespace
+
+MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, const std::string& out_dir, bool resume) {
+  o.validate();
+  std::filesystem::create_directories(out_dir);
+  torch::set_num_threads(std::max(1, o.threads));
+  MannDataset data = build_mann_dataset(db, 1);
+  const MannLayout& l = data.layout;
+  if (data.size() < o.batch_size) fail("mann: {} training pairs, fewer than one batch of {}", data.size(), o.batch_size);
+  MannNet net;
+  net.layout = l;
+  net.fps = db.fps;
+  net.skeleton_parents = db.skeleton.parents;
+  net.contact_bones = db.contact_bones;
+  for (int j = 0; j < db.num_bones; ++j) net.bone_lengths.push_back(j == 0 ? 0.0f : db.skeleton.offsets[j].norm());
+  column_stats(data.x, l.x_size(), net.x_mean, net.x_std);
+  column_stats(data.g, l.g_size(), net.g_mean, net.g_std);
+  column_stats(data.y, l.y_size(), net.y_mean, net.y_std);
+  const uint32_t fingerprint = crc32(data.y.data(), data.y.size() * sizeof(float),
+                                     crc32(data.x.data(), data.x.size() * sizeof(float)));
+  const Tensor X = normalised(data.x, l.x_size(), net.x_mean, net.x_std);
+  const Tensor G = normalised(data.g, l.g_size(), net.g_mean, net.g_std);
+  const Tensor Y = normalised(data.y, l.y_size(), net.y_mean, net.y_std);
+  const Tensor y_mean = to_tensor(net.y_mean), y_std = to_tensor(net.y_std);
+
+  MannModuleOptions mo;
+  mo.x_size = l.x_size();
+  mo.g_size = l.g_size();
+  mo.y_size = l.y_size();
+  mo.experts = o.experts;
+  mo.gating_hidden = o.gating_hidden;
+  mo.hidden = o.hidden;
+  mo.dropout = o.dropout;
+  torch::manual_seed(mix_seed(o.seed, 21));
+  MannModule mann(mo);
+  mann->train();
+
+  // Auxiliary losses on the denormalised predicted pose: the speed of the
+  // contact joints the ground truth has planted, and bone lengths.
+  const int nb = l.bones - 1;
+  std::vector<int64_t> contact_index, parent_index;
+  for (int b : db.contact_bones) contact_index.push_back(b - 1);
+  for (int j = 1; j < l.bones; ++j) parent_index.push_back(db.skeleton.parents[j]);  // into [root, bones 1..]
+  const Tensor contact_idx = torch::tensor(contact_index, torch::kInt64);
+  const Tensor parent_idx = torch::tensor(parent_index, torch::kInt64);
+  std::vector<float> lengths(net.bone_lengths.begin() + 1, net.bone_lengths.end());
+  const Tensor bone_len = torch::tensor(lengths);
+
+  const int B = o.batch_size;
+  const int64_t per_epoch = data.size() / B;
+  std::vector<int64_t> order(static_cast<size_t>(data.size()));
+  int64_t order_epoch = -1;
+  TrainLoopSpec spec;
+  spec.name = "mann";
+  spec.label = "mann";
+  spec.iterations = per_epoch * o.epochs;
+  spec.checkpoint_every = o.checkpoint_every;
+  spec.log_every = o.log_every;
+  spec.seed = mix_seed(o.seed, 22);
+  spec.optimizer.kind = OptimizerKind::kAdamW;
+  spec.optimizer.amsgrad = false;
+  spec.optimizer.weight_decay = o.weight_decay;
+  const float lr0 = o.learning_rate;
+  const int64_t first_period = per_epoch * o.restart_epochs;
+  const float mult = o.restart_mult;
+  spec.learning_rate = [=](int64_t step) { return cosine_restart_lr(lr0, step, first_period, mult); };
+  spec.terms = {"l1", "foot_skating", "bone_length"};
+  spec.parameters = mann->parameters();
+  spec.signature = o.signature() + fmt::format(" pairs={} data={:08x}", data.size(), fingerprint);
+  const float fs_w = o.foot_skating_weight, bl_w = o.bone_length_weight;
+  const int yc = l.y_contacts();
+  spec.step = [&](Random&, int64_t step) {
+    const int64_t epoch = step / per_epoch, k = step % per_epoch;
+    if (epoch != order_epoch) {  // a shuffle seeded by (seed, epoch): resumable from the step alone
+      for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int64_t>(i);
+      Random shuffle(mix_seed(o.seed, 2000 + static_cast<uint64_t>(epoch)));
+      for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[static_cast<size_t>(shuffle.index(static_cast<int>(i + 1)))]);
+      order_epoch = epoch;
+    }
+    torch::manual_seed(mix_seed(o.seed, 1000000 + static_cast<uint64_t>(step)));  // dropout masks from the step
+    const Tensor idx = torch::from_blob(order.data() + k * B, {B}, torch::kInt64);
+    const Tensor yt = Y.index_select(0, idx);
+    const Tensor yp = mann->forward(X.index_select(0, idx), G.index_select(0, idx));
+    const Tensor raw = yp * y_std + y_mean;
+    const Tensor pose = raw.narrow(1, 0, 12 * nb).view({B, nb, 12});
+    const Tensor pos = pose.narrow(2, 0, 3), vel = pose.narrow(2, 9, 3);
+    const Tensor planted = (yt.narrow(1, yc, l.contacts) * y_std.narrow(0, yc, l.contacts) +
+                            y_mean.narrow(0, yc, l.contacts)) > 0.5f;
+    const Tensor speed = vel.index_select(1, contact_idx).square().sum(2).add(1e-12).sqrt();  // [B, K]
+    const Tensor fs = (speed * planted.to(torch::kFloat32)).sum(1).mean();
+    const Tensor with_root = torch::cat({torch::zeros({B, 1, 3}), pos}, 1);
+    const Tensor len = (pos - with_root.index_select(1, parent_idx)).square().sum(2).add(1e-12).sqrt();
+    const Tensor bl = (len - bone_len).abs().mean();
+    return torch::stack({(yp - yt).abs().mean(), fs_w * fs, bl_w * bl});
+  };
+  spdlog::info("mann: {} pairs, X {} G {} Y {}, {} experts, {} epochs of {} batches", data.size(), l.x_size(),
+               l.g_size(), l.y_size(), o.experts, o.epochs, per_epoch);
+  const TrainLoopResult r = run_train_loop(spec, out_dir, resume);
+  mann->eval();
+  mann->export_weights(net);
+  write_mann(out_dir + "/mann.bin", net);
+  MannTrainReport rep;
+  rep.iterations = r.iterations;
+  rep.first_loss = r.first_loss;
+  rep.final_loss = r.final_loss;
+  rep.ms_per_iteration = r.ms_per_iteration;
+  rep.pairs = data.size();
+  spdlog::info("mann: {} iterations ({:.2f} ms/it), loss {:.4g} -> {:.4g}; wrote {}/mann.bin", r.iterations,
+               r.ms_per_iteration, r.first_loss, r.final_loss, out_dir);
+  return rep;
+}
+
+}  // namespace trajaug
