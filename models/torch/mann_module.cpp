@@ -15,10 +15,11 @@ MannModuleImpl::MannModuleImpl(const MannModuleOptions& o) : options_(o) {
   sizes.push_back(o.y_size);
   for (size_t k = 0; k + 1 < sizes.size(); ++k) {
     const double bound = 1.0 / std::sqrt(static_cast<double>(sizes[k]));  // as nn.Linear initialises
-    weights_.push_back(register_parameter("w" + std::to_string(k),
-                                          torch::empty({o.experts, sizes[k], sizes[k + 1]}).uniform_(-bound, bound)));
+    // All experts side by side, so a layer is one matrix product.
+    weights_.push_back(register_parameter(
+        "w" + std::to_string(k), torch::empty({sizes[k], o.experts * sizes[k + 1]}).uniform_(-bound, bound)));
     biases_.push_back(register_parameter("b" + std::to_string(k),
-                                         torch::empty({o.experts, sizes[k + 1]}).uniform_(-bound, bound)));
+                                         torch::empty({o.experts * sizes[k + 1]}).uniform_(-bound, bound)));
   }
 }
 
@@ -27,9 +28,10 @@ torch::Tensor MannModuleImpl::forward(const torch::Tensor& x, const torch::Tenso
   torch::Tensor h = x;
   for (size_t k = 0; k < weights_.size(); ++k) {
     h = torch::dropout(h, options_.dropout, is_training());
-    // Every expert's output [E, B, out], blended by the gate.
-    const torch::Tensor all = torch::matmul(h.unsqueeze(0), weights_[k]) + biases_[k].unsqueeze(1);
-    h = (all * alpha.t().unsqueeze(2)).sum(0);
+    // Every expert's output [B, E, out] in one product, blended by the gate.
+    const int64_t out = weights_[k].size(1) / options_.experts;
+    const torch::Tensor all = torch::addmm(biases_[k], h, weights_[k]).view({h.size(0), options_.experts, out});
+    h = (all * alpha.unsqueeze(2)).sum(1);
     if (k + 1 < weights_.size()) h = torch::elu(h);
   }
   return h;
@@ -54,9 +56,10 @@ void MannModuleImpl::export_weights(MannNet& net) const {
   net.weights.assign(weights_.size(), {});
   net.biases.assign(weights_.size(), {});
   for (size_t k = 0; k < weights_.size(); ++k) {
+    const int64_t out = weights_[k].size(1) / options_.experts;
     for (int e = 0; e < options_.experts; ++e) {
-      net.weights[k].push_back(matrix(weights_[k][e]));
-      net.biases[k].push_back(vector(biases_[k][e]));
+      net.weights[k].push_back(matrix(weights_[k].narrow(1, e * out, out)));
+      net.biases[k].push_back(vector(biases_[k].narrow(0, e * out, out)));
     }
   }
 }

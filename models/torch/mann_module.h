@@ -31,7 +31,7 @@ class MannModuleImpl : public torch::nn::Module {
  private:
   MannModuleOptions options_;
   torch::nn::Linear gate0{nullptr}, gate1{nullptr};
-  std::vector<torch::Tensor> weights_, biases_;  // [E, in, out], [E, out]
+  std::vector<torch::Tensor> weights_, biases_;  // [in, E * out] (expert-major columns), [E * out]
 };
 TORCH_MODULE(MannModule);
 
