@@ -48,6 +48,39 @@ std::vector<int> get_ints(BinaryReader& r, const char* what) {
   for (uint32_t i = 0; i < n; ++i) v.push_back(r.get<int32_t>(what));
   return v;
 }
+// o[out] += sum_e alpha_e (W_e v + b_e), W_e column-major [out x in]: axpy
+// form (vectorises without reassociating sums), compiled for AVX-512, AVX2 and
+// baseline x86-64 and picked at load time. The weights stream through once.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#define TRAJAUG_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define TRAJAUG_CLONES
+#endif
+TRAJAUG_CLONES void blend_layer(int experts, int out, int in, const float* const* w, const float* const* b,
+                                const float* alpha, const float* v, float* __restrict o) {
+  for (int r = 0; r < out; ++r) o[r] = 0.0f;
+  for (int e = 0; e < experts; ++e) {
+    const float a = alpha[e];
+    const float* __restrict we = w[e];
+    const float* __restrict be = b[e];
+    for (int r = 0; r < out; ++r) o[r] += a * be[r];
+    int i = 0;
+    for (; i + 4 <= in; i += 4) {  // four columns per pass over o
+      const float s0 = a * v[i], s1 = a * v[i + 1], s2 = a * v[i + 2], s3 = a * v[i + 3];
+      const float* __restrict c0 = we + static_cast<size_t>(i) * out;
+      const float* __restrict c1 = c0 + out;
+      const float* __restrict c2 = c1 + out;
+      const float* __restrict c3 = c2 + out;
+      for (int r = 0; r < out; ++r) o[r] += (s0 * c0[r] + s1 * c1[r]) + (s2 * c2[r] + s3 * c3[r]);
+    }
+    for (; i < in; ++i) {
+      const float s = a * v[i];
+      const float* __restrict col = we + static_cast<size_t>(i) * out;
+      for (int r = 0; r < out; ++r) o[r] += s * col[r];
+    }
+  }
+}
+
 void check(const Eigen::MatrixXf& m, int rows, int cols, const char* what) {
   if (m.rows() != rows || m.cols() != cols) fail("mann: {} is {} x {}, expected {} x {}", what, m.rows(), m.cols(), rows, cols);
   if (!m.allFinite()) fail("mann: {} has a non-finite value", what);
@@ -100,9 +133,15 @@ void MannNet::evaluate(const float* x, const float* g, float* y, std::vector<flo
   a = (a.array() - a.maxCoeff()).exp();
   a /= a.sum();
   Eigen::VectorXf v = (Eigen::Map<const Eigen::VectorXf>(x, l.x_size()) - x_mean).cwiseQuotient(x_std);
+  std::vector<const float*> w(experts), b(experts);
   for (size_t k = 0; k < weights.size(); ++k) {
-    Eigen::VectorXf o = Eigen::VectorXf::Zero(weights[k][0].rows());
-    for (int e = 0; e < experts; ++e) o.noalias() += a[e] * (weights[k][e] * v + biases[k][e]);
+    const int out = static_cast<int>(weights[k][0].rows()), in = static_cast<int>(weights[k][0].cols());
+    for (int e = 0; e < experts; ++e) {
+      w[e] = weights[k][e].data();
+      b[e] = biases[k][e].data();
+    }
+    Eigen::VectorXf o(out);
+    blend_layer(experts, out, in, w.data(), b.data(), a.data(), v.data(), o.data());
     if (k + 1 < weights.size()) o = o.unaryExpr([](float t) { return t > 0.0f ? t : std::expm1(t); });
     v = std::move(o);
   }
