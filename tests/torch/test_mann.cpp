@@ -57,41 +57,6 @@ MannTrainOptions small_options(int epochs) {
   return o;
 }
 
-TEST(MannDataset, PairsDescribeTheDatabase) {
-  const MotionDatabase& db = phased();
-  const MannDataset d = build_mann_dataset(db, 2);
-  const MannLayout& l = d.layout;
-  EXPECT_EQ(l.x_size(), 78 + 78 + 12 * 22);
-  EXPECT_EQ(l.g_size(), 13 * 2 * 5);
-  EXPECT_EQ(l.y_size(), 12 * 22 + 36 + 3 + 15 + 2);
-  EXPECT_EQ(d.size(), db.num_frames - static_cast<int>(db.ranges.size()));
-  // Threads split the pairs without changing a byte.
-  const MannDataset one = build_mann_dataset(db, 1);
-  EXPECT_TRUE(one.x == d.x && one.g == d.g && one.y == d.y);
-  // The predicted root motion, integrated, is the database's root path.
-  const ClipRange& r = db.ranges[0];
-  Vec3 p = db.bone_positions[db.index(r.start, 0)];
-  float yaw = yaw_of(db.bone_rotations[db.index(r.start, 0)] * Vec3::UnitZ());
-  for (int i = 0; i + 1 < r.length(); ++i) {
-    MannOutputState s;
-    decode_mann_output(l, &d.y[static_cast<size_t>(i) * l.y_size()], s);
-    p += quat_yaw(yaw) * Vec3(s.dx, 0.0f, s.dz);
-    yaw += s.dyaw;
-  }
-  const Vec3 end = db.bone_positions[db.index(r.stop - 1, 0)];
-  EXPECT_LT((Vec3(p.x(), 0, p.z()) - Vec3(end.x(), 0, end.z())).norm(), 0.01f);
-  // The current trajectory sample is the root itself; the gait one-hot is one-hot.
-  const float* x = &d.x[static_cast<size_t>(100) * l.x_size()];
-  EXPECT_NEAR(x[6 * 6 + 0], 0.0f, 1e-6);
-  EXPECT_NEAR(x[6 * 6 + 3], 1.0f, 1e-5);  // facing +z in its own frame
-  float hot = 0.0f;
-  for (int c = 0; c < 6; ++c) hot += x[78 + 6 * 6 + c];
-  EXPECT_EQ(hot, 1.0f);
-  MotionDatabase no_phases = db;
-  no_phases.phases = PhaseData{};
-  EXPECT_THROW(build_mann_dataset(no_phases), Error);
-}
-
 TEST(Mann, FlatRuntimeMatchesTheLibTorchModuleAndTheFileRoundTrips) {
   const MotionDatabase& db = phased();
   const std::string dir = temp_dir("parity");

@@ -1,0 +1,223 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <unistd.h>
+
+#include "augment/recorded_control.h"
+#include "models/mann.h"
+#include "models/mann_controller.h"
+#include "models/mann_dataset.h"
+#include "motion/error.h"
+#include "motion/file_io.h"
+#include "motion/progress.h"
+#include "motion/random.h"
+#include "motion/synth/synth_capture.h"
+
+namespace trajaug {
+namespace {
+
+const std::string kRef = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm";
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("trajaug_mannrt_" + std::to_string(::getpid()) + "_" + name)).string();
+}
+
+// A capture with made-up phases (one cycle per second while moving): the
+// runtime side needs phases, not good ones.
+const MotionDatabase& phased() {
+  static const MotionDatabase db = [] {
+    Progress::set_enabled(false);
+    SynthOptions s;
+    s.minutes = 0.5;
+    s.standing_take_s = 4.0;
+    MotionDatabase d = capture_database(generate_capture(s), ImportOptions{});
+    PhaseData& p = d.phases;
+    p.channels = 2;
+    p.window_s = 2.0f;
+    for (int f = 0; f < d.num_frames; ++f) {
+      const bool moving = d.gait_speed[f] != GaitSpeed::kIdle;
+      for (int c = 0; c < 2; ++c) {
+        const float x = f / d.fps * (1.0f + c) + 0.25f * c;
+        p.phase.push_back(x - std::floor(x));
+        p.frequency.push_back(1.0f + c);
+        p.amplitude.push_back(moving ? 1.0f : 0.05f);
+        p.offset.push_back(0.0f);
+      }
+    }
+    p.compute_manifold();
+    d.validate();
+    return d;
+  }();
+  return db;
+}
+
+MannNet random_net(const MannLayout& l, const MotionDatabase& db, int hidden) {
+  MannNet n;
+  n.layout = l;
+  n.fps = db.fps;
+  n.skeleton_parents = db.skeleton.parents;
+  n.contact_bones = db.contact_bones;
+  for (int j = 0; j < db.num_bones; ++j) n.bone_lengths.push_back(j == 0 ? 0.0f : db.skeleton.offsets[j].norm());
+  Random r(3);
+  auto rnd = [&r](int rows, int cols, float scale) {
+    Eigen::MatrixXf m(rows, cols);
+    for (int i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(r.uniform(-scale, scale));
+    return m;
+  };
+  n.experts = 4;
+  n.gating_w0 = rnd(16, l.g_size(), 0.2f);
+  n.gating_b0 = rnd(16, 1, 0.2f);
+  n.gating_w1 = rnd(4, 16, 0.2f);
+  n.gating_b1 = rnd(4, 1, 0.2f);
+  const std::vector<int> sizes = {l.x_size(), hidden, hidden, l.y_size()};
+  n.weights.resize(3);
+  n.biases.resize(3);
+  for (int k = 0; k < 3; ++k) {
+    for (int e = 0; e < n.experts; ++e) {
+      n.weights[k].push_back(rnd(sizes[k + 1], sizes[k], 0.05f));
+      n.biases[k].push_back(rnd(sizes[k + 1], 1, 0.05f));
+    }
+  }
+  n.x_mean = Eigen::VectorXf::Zero(l.x_size());
+  n.x_std = Eigen::VectorXf::Ones(l.x_size());
+  n.g_mean = Eigen::VectorXf::Zero(l.g_size());
+  n.g_std = Eigen::VectorXf::Ones(l.g_size());
+  n.y_mean = Eigen::VectorXf::Zero(l.y_size());
+  n.y_std = Eigen::VectorXf::Constant(l.y_size(), 0.01f);
+  return n;
+}
+
+TEST(MannDataset, PairsDescribeTheDatabase) {
+  const MotionDatabase& db = phased();
+  const MannDataset d = build_mann_dataset(db, 2);
+  const MannLayout& l = d.layout;
+  EXPECT_EQ(l.x_size(), 78 + 78 + 12 * 22);
+  EXPECT_EQ(l.g_size(), 13 * 2 * 2);
+  EXPECT_EQ(l.y_size(), 12 * 22 + 36 + 3 + 6 + 2);
+  EXPECT_EQ(d.size(), db.num_frames - static_cast<int>(db.ranges.size()));
+  // Threads split the pairs without changing a byte.
+  const MannDataset one = build_mann_dataset(db, 1);
+  EXPECT_TRUE(one.x == d.x && one.g == d.g && one.y == d.y);
+  // The root motion, integrated, is the database's root path.
+  const ClipRange& r = db.ranges[0];
+  Vec3 p = db.bone_positions[db.index(r.start, 0)];
+  float yaw = yaw_of(db.bone_rotations[db.index(r.start, 0)] * Vec3::UnitZ());
+  for (int i = 0; i + 1 < r.length(); ++i) {
+    MannOutputState s;
+    decode_mann_output(l, &d.y[static_cast<size_t>(i) * l.y_size()], s);
+    p += quat_yaw(yaw) * Vec3(s.dx, 0.0f, s.dz);
+    yaw += s.dyaw;
+  }
+  const Vec3 end = db.bone_positions[db.index(r.stop - 1, 0)];
+  EXPECT_LT((Vec3(p.x(), 0, p.z()) - Vec3(end.x(), 0, end.z())).norm(), 0.01f);
+  // The current trajectory sample is the root itself; the gait one-hot is one-hot.
+  const float* x = &d.x[static_cast<size_t>(100) * l.x_size()];
+  EXPECT_NEAR(x[6 * 6 + 0], 0.0f, 1e-6);
+  EXPECT_NEAR(x[6 * 6 + 3], 1.0f, 1e-5);  // facing +z in its own frame
+  float hot = 0.0f;
+  for (int c = 0; c < 6; ++c) hot += x[78 + 6 * 6 + c];
+  EXPECT_EQ(hot, 1.0f);
+  // Gating: the current sample is the frame's manifold; a future one the phase
+  // advanced by frequency x time.
+  const int f = d.frames[100];
+  const float* g = &d.g[static_cast<size_t>(100) * l.g_size()];
+  EXPECT_NEAR(g[6 * 4 + 0], db.phases.manifold[static_cast<size_t>(f) * 4 + 0], 1e-6);
+  const float ahead = db.phases.phase[static_cast<size_t>(f) * 2] + db.phases.frequency[static_cast<size_t>(f) * 2] * 12 / db.fps;
+  EXPECT_NEAR(g[12 * 4 + 0], db.phases.amplitude[static_cast<size_t>(f) * 2] * std::sin(6.2831853f * ahead), 1e-4);
+  MotionDatabase no_phases = db;
+  no_phases.phases = PhaseData{};
+  EXPECT_THROW(build_mann_dataset(no_phases), Error);
+}
+
+TEST(MannNet, BlendMatchesANaiveDoubleLoopAndTheFileRoundTrips) {
+  const MotionDatabase& db = phased();
+  MannLayout l;
+  l.bones = db.num_bones;
+  l.channels = 2;
+  l.contacts = db.num_contacts();
+  const MannNet n = random_net(l, db, 37);  // odd width: the unrolled pass's tail runs
+  Random r(9);
+  std::vector<float> x(l.x_size()), g(l.g_size()), y(l.y_size());
+  for (float& v : x) v = static_cast<float>(r.uniform(-1, 1));
+  for (float& v : g) v = static_cast<float>(r.uniform(-1, 1));
+  std::vector<float> alpha;
+  n.evaluate(x.data(), g.data(), y.data(), &alpha);
+  // The oracle: gate and experts in double, straight from the definitions.
+  std::vector<double> h(16), a(4);
+  for (int i = 0; i < 16; ++i) {
+    double s = n.gating_b0[i];
+    for (int j = 0; j < l.g_size(); ++j) s += n.gating_w0(i, j) * g[j];
+    h[i] = s > 0 ? s : std::expm1(s);
+  }
+  double z = 0;
+  for (int e = 0; e < 4; ++e) {
+    double s = n.gating_b1[e];
+    for (int i = 0; i < 16; ++i) s += n.gating_w1(e, i) * h[i];
+    a[e] = std::exp(s);
+    z += a[e];
+  }
+  for (int e = 0; e < 4; ++e) {
+    a[e] /= z;
+    EXPECT_NEAR(alpha[e], a[e], 1e-5);
+  }
+  std::vector<double> v(x.begin(), x.end());
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double> o(n.weights[k][0].rows(), 0.0);
+    for (int e = 0; e < 4; ++e) {
+      for (size_t i = 0; i < o.size(); ++i) {
+        double s = n.biases[k][e][i];
+        for (size_t j = 0; j < v.size(); ++j) s += n.weights[k][e](i, j) * v[j];
+        o[i] += a[e] * s;
+      }
+    }
+    if (k < 2) {
+      for (double& t : o) t = t > 0 ? t : std::expm1(t);
+    }
+    v = o;
+  }
+  double err = 0, mag = 0;
+  for (int i = 0; i < l.y_size(); ++i) {
+    const double want = v[i] * n.y_std[i] + n.y_mean[i];
+    err += (y[i] - want) * (y[i] - want);
+    mag += want * want;
+  }
+  EXPECT_LT(std::sqrt(err / mag), 1e-5);
+  const std::string path = temp_path("net.bin");
+  write_mann(path, n);
+  const MannNet back = read_mann(path);
+  std::vector<float> y2(l.y_size());
+  back.evaluate(x.data(), g.data(), y2.data());
+  EXPECT_EQ(y, y2);
+  std::vector<uint8_t> bytes = read_binary_file(path, int64_t{1} << 30);
+  bytes[bytes.size() / 3] ^= 4;
+  write_file_atomic(path, bytes.data(), bytes.size());
+  EXPECT_THROW(read_mann(path), Error);
+  std::filesystem::remove(path);
+}
+
+TEST(MannController, StaysFiniteAndBoundedUnderRecordedSteering) {
+  const MotionDatabase& db = phased();
+  MannLayout l;
+  l.bones = db.num_bones;
+  l.channels = 2;
+  l.contacts = db.num_contacts();
+  const MannNet n = random_net(l, db, 64);
+  MannController mann(n, MannControllerOptions{});
+  const ControlTrajectory c = load_recorded_control(kRef + "/simulation_run.bin");
+  for (int k = 0; k < 900; ++k) {
+    const Pose& p = mann.step(c.inputs[k]);
+    ASSERT_EQ(p.num_bones(), db.num_bones);
+    for (int b = 0; b < p.num_bones(); ++b) {
+      ASSERT_TRUE(p.positions[b].allFinite() && p.rotations[b].coeffs().allFinite()) << "frame " << k;
+      ASSERT_NEAR(p.rotations[b].norm(), 1.0f, 1e-3f);
+    }
+    ASSERT_EQ(mann.gate().size(), 4u);
+  }
+  Pose wrong;
+  wrong.positions.assign(3, Vec3::Zero());
+  EXPECT_THROW(mann.reset(wrong), Error);
+}
+
+}  // namespace
+}  // namespace trajaug
