@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <thread>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -60,7 +61,8 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   o.validate();
   std::filesystem::create_directories(out_dir);
   torch::set_num_threads(std::max(1, o.threads));
-  MannDataset data = build_mann_dataset(db, 1);
+  // The pairs are the same bytes for any thread count: use every core.
+  MannDataset data = build_mann_dataset(db, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   const MannLayout& l = data.layout;
   if (data.size() < o.batch_size) fail("mann: {} training pairs, fewer than one batch of {}", data.size(), o.batch_size);
   MannNet net;
