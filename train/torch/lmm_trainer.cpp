@@ -21,6 +21,7 @@
 #include "motion/progress.h"
 #include "motion/random.h"
 #include "train/checkpoint.h"
+#include "train/column_stats.h"
 #include "train/lmm_trainer.h"
 #include "train/torch/train_loop.h"
 #include "train/torch/kinematics.h"
@@ -150,35 +151,6 @@ LmmData build_data(const MotionDatabase& db, int latent) {
   return d;
 }
 
-// Column statistics in double. `mean`, `std` per column of [rows x cols] at
-// stride `stride`; group_std: the std of all elements of the block together.
-struct Stats {
-  std::vector<float> mean, std;
-  float group_std = 0.0f;
-};
-Stats column_stats(const float* data, int64_t rows, int cols, int64_t stride) {
-  std::vector<double> s(cols, 0.0), s2(cols, 0.0);
-  for (int64_t r = 0; r < rows; ++r) {
-    const float* p = data + r * stride;
-    for (int c = 0; c < cols; ++c) {
-      s[c] += p[c];
-      s2[c] += static_cast<double>(p[c]) * p[c];
-    }
-  }
-  Stats st;
-  double gs = 0.0, gs2 = 0.0;
-  for (int c = 0; c < cols; ++c) {
-    const double m = s[c] / rows;
-    st.mean.push_back(static_cast<float>(m));
-    st.std.push_back(static_cast<float>(std::sqrt(std::max(0.0, s2[c] / rows - m * m))));
-    gs += s[c];
-    gs2 += s2[c];
-  }
-  const double n = static_cast<double>(rows) * cols;
-  st.group_std = static_cast<float>(std::sqrt(std::max(0.0, gs2 / n - (gs / n) * (gs / n))));
-  return st;
-}
-
 void append(std::vector<float>& to, const std::vector<float>& from) { to.insert(to.end(), from.begin(), from.end()); }
 
 Tensor to_tensor(const std::vector<float>& v) {
@@ -259,7 +231,7 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   Mlp decompressor = make_lmm_decompressor(o.architecture, d.sizes);
   const int nb = d.nb, din = d.sizes.compressor_inputs(), nf = d.features.dims;
   // Compressor input: per-column means, one std per block (as the reference).
-  const Stats all = column_stats(d.y.data(), d.frames, din, d.cols);
+  const ColumnStats all = column_stats(d.y.data(), d.frames, din, d.cols);
   std::vector<float> cin_std;
   for (auto [off, n] : {std::pair{d.o_lpos, 3 * nb}, std::pair{d.o_ltxy, 6 * nb}, std::pair{d.o_lvel, 3 * nb},
                         std::pair{d.o_lang, 3 * nb}, std::pair{d.o_cpos, 3 * nb}, std::pair{d.o_ctxy, 6 * nb},
@@ -274,7 +246,7 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   // Decompressor: identity input (features are normalised already), per-column output.
   std::vector<float> out_mean, out_std;
   for (auto [off, n] : {std::pair{d.o_lpos, 15 * nb}, std::pair{d.o_rvel, 8}}) {
-    const Stats s = column_stats(d.y.data() + off, d.frames, n, d.cols);
+    const ColumnStats s = column_stats(d.y.data() + off, d.frames, n, d.cols);
     append(out_mean, s.mean);
     append(out_std, s.std);
   }
@@ -391,7 +363,7 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
     std::copy(lat.values.begin() + static_cast<size_t>(f) * nl, lat.values.begin() + static_cast<size_t>(f + 1) * nl,
               state.begin() + static_cast<size_t>(f) * (nf + nl) + nf);
   }
-  const Stats in = column_stats(state.data(), d.frames, nf + nl, nf + nl);
+  const ColumnStats in = column_stats(state.data(), d.frames, nf + nl, nf + nl);
   std::vector<float> in_std(nf, column_stats(state.data(), d.frames, nf, nf + nl).group_std);
   in_std.resize(nf + nl, column_stats(state.data() + nf, d.frames, nl, nf + nl).group_std);
   std::vector<float> deltas;
@@ -402,7 +374,7 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
       }
     }
   }
-  const Stats out = column_stats(deltas.data(), static_cast<int64_t>(deltas.size() / (nf + nl)), nf + nl, nf + nl);
+  const ColumnStats out = column_stats(deltas.data(), static_cast<int64_t>(deltas.size() / (nf + nl)), nf + nl, nf + nl);
   set_normalisation(stepper, in.mean, in_std, out.mean, out.std);
 
   const int B = o.batch_size;
@@ -446,8 +418,8 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   torch::manual_seed(mix_seed(o.seed, 3));
   Mlp projector = make_lmm_projector(o.architecture, d.sizes);
   const int nf = d.features.dims, nl = d.sizes.latent;
-  const Stats xs = column_stats(d.features.values.data(), d.frames, nf, nf);
-  const Stats zs = column_stats(lat.values.data(), d.frames, nl, nl);
+  const ColumnStats xs = column_stats(d.features.values.data(), d.frames, nf, nf);
+  const ColumnStats zs = column_stats(lat.values.data(), d.frames, nl, nl);
   std::vector<float> out_mean = xs.mean, out_std = xs.std;
   append(out_mean, zs.mean);
   append(out_std, zs.std);

@@ -13,6 +13,7 @@
 #include "models/torch/mann_module.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "train/column_stats.h"
 #include "train/mann_trainer.h"
 #include "train/phase_trainer.h"
 #include "train/torch/train_loop.h"
@@ -25,22 +26,9 @@ using torch::Tensor;
 
 // Per-column mean and std (a still column: std 1).
 void column_stats(const std::vector<float>& v, int cols, Eigen::VectorXf& mean, Eigen::VectorXf& std_dev) {
-  const size_t rows = v.size() / cols;
-  std::vector<double> s(cols, 0.0), s2(cols, 0.0);
-  for (size_t r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) {
-      const double x = v[r * cols + c];
-      s[c] += x;
-      s2[c] += x * x;
-    }
-  }
-  mean.resize(cols);
-  std_dev.resize(cols);
-  for (int c = 0; c < cols; ++c) {
-    const double m = s[c] / rows, sd = std::sqrt(std::max(0.0, s2[c] / rows - m * m));
-    mean[c] = static_cast<float>(m);
-    std_dev[c] = sd > 1e-5 ? static_cast<float>(sd) : 1.0f;
-  }
+  const ColumnStats st = trajaug::column_stats(v.data(), static_cast<int64_t>(v.size() / cols), cols, cols, 1e-5);
+  mean = Eigen::Map<const Eigen::VectorXf>(st.mean.data(), cols);
+  std_dev = Eigen::Map<const Eigen::VectorXf>(st.std.data(), cols);
 }
 
 Tensor normalised(std::vector<float>& v, int cols, const Eigen::VectorXf& mean, const Eigen::VectorXf& std_dev) {
@@ -105,9 +93,8 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   const Tensor bone_len = torch::tensor(lengths);
 
   const int B = o.batch_size;
-  const int64_t per_epoch = data.size() / B;
-  std::vector<int64_t> order(static_cast<size_t>(data.size()));
-  int64_t order_epoch = -1;
+  EpochOrder order(data.size(), B, o.seed, 2000);  // epoch e: a shuffle seeded by (seed, 2000 + e)
+  const int64_t per_epoch = order.batches_per_epoch();
   TrainLoopSpec spec;
   spec.name = "mann";
   spec.label = "mann";
@@ -115,28 +102,15 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   spec.checkpoint_every = o.checkpoint_every;
   spec.log_every = o.log_every;
   spec.seed = mix_seed(o.seed, 22);
-  spec.optimizer.kind = OptimizerKind::kAdamW;
-  spec.optimizer.amsgrad = false;
-  spec.optimizer.weight_decay = o.weight_decay;
-  const float lr0 = o.learning_rate;
-  const int64_t first_period = per_epoch * o.restart_epochs;
-  const float mult = o.restart_mult;
-  spec.learning_rate = [=](int64_t step) { return cosine_restart_lr(lr0, step, first_period, mult); };
+  use_adamw_warm_restarts(spec, o.learning_rate, o.weight_decay, per_epoch * o.restart_epochs, o.restart_mult);
   spec.terms = {"l1", "foot_skating", "bone_length"};
   spec.parameters = mann->parameters();
   spec.signature = o.signature() + fmt::format(" pairs={} data={:08x}", data.size(), fingerprint);
   const float fs_w = o.foot_skating_weight, bl_w = o.bone_length_weight;
   const int yc = l.y_contacts();
   spec.step = [&](Random&, int64_t step) {
-    const int64_t epoch = step / per_epoch, k = step % per_epoch;
-    if (epoch != order_epoch) {  // a shuffle seeded by (seed, epoch): resumable from the step alone
-      for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int64_t>(i);
-      Random shuffle(mix_seed(o.seed, 2000 + static_cast<uint64_t>(epoch)));
-      for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[static_cast<size_t>(shuffle.index(static_cast<int>(i + 1)))]);
-      order_epoch = epoch;
-    }
     torch::manual_seed(mix_seed(o.seed, 1000000 + static_cast<uint64_t>(step)));  // dropout masks from the step
-    const Tensor idx = torch::from_blob(order.data() + k * B, {B}, torch::kInt64);
+    const Tensor idx = torch::from_blob(const_cast<int64_t*>(order.batch(step)), {B}, torch::kInt64);
     const Tensor yt = Y.index_select(0, idx);
     const Tensor yp = mann->forward(X.index_select(0, idx), G.index_select(0, idx));
     const Tensor raw = yp * y_std + y_mean;

@@ -13,6 +13,7 @@
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "motion/random.h"
+#include "train/column_stats.h"
 #include "train/phase_trainer.h"
 #include "train/torch/train_loop.h"
 
@@ -37,19 +38,9 @@ std::vector<float> joint_velocities(const MotionDatabase& db, std::vector<float>
       for (int k = 0; k < 3; ++k) v[static_cast<size_t>(f) * D + 3 * (j - 1) + k] = l[k];
     }
   }
-  mean.assign(D, 0.0f);
-  std_dev.assign(D, 1.0f);
-  for (int c = 0; c < D; ++c) {
-    double s = 0.0, s2 = 0.0;
-    for (int f = 0; f < db.num_frames; ++f) {
-      const double x = v[static_cast<size_t>(f) * D + c];
-      s += x;
-      s2 += x * x;
-    }
-    const double m = s / db.num_frames, sd = std::sqrt(std::max(0.0, s2 / db.num_frames - m * m));
-    mean[c] = static_cast<float>(m);
-    std_dev[c] = sd > 1e-6 ? static_cast<float>(sd) : 1.0f;  // a still channel stays unscaled
-  }
+  const ColumnStats st = column_stats(v.data(), db.num_frames, D, D, 1e-6);  // a still channel stays unscaled
+  mean = st.mean;
+  std_dev = st.std;
   for (int f = 0; f < db.num_frames; ++f) {
     for (int c = 0; c < D; ++c) {
       float& x = v[static_cast<size_t>(f) * D + c];
@@ -104,7 +95,9 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   Pae pae(po);
 
   const int B = o.batch_size;
-  const int64_t per_epoch = db.num_frames / B;
+  // Epoch e visits the frames in a shuffle seeded by (seed, 1000 + e).
+  EpochOrder order(db.num_frames, B, o.seed, 1000);
+  const int64_t per_epoch = order.batches_per_epoch();
   TrainLoopSpec spec;
   spec.name = "pae";
   spec.label = "phases pae";
@@ -112,13 +105,7 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   spec.checkpoint_every = o.checkpoint_every;
   spec.log_every = o.log_every;
   spec.seed = mix_seed(o.seed, 8);
-  spec.optimizer.kind = OptimizerKind::kAdamW;
-  spec.optimizer.amsgrad = false;
-  spec.optimizer.weight_decay = o.weight_decay;
-  const float lr0 = o.learning_rate;
-  const int64_t first_period = per_epoch * o.restart_epochs;
-  const float mult = o.restart_mult;
-  spec.learning_rate = [=](int64_t step) { return cosine_restart_lr(lr0, step, first_period, mult); };
+  use_adamw_warm_restarts(spec, o.learning_rate, o.weight_decay, per_epoch * o.restart_epochs, o.restart_mult);
   spec.terms = {"reconstruction"};
   spec.parameters = pae->parameters();
   std::vector<float> norm = mean;
@@ -126,19 +113,8 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   spec.buffers = {{"input", norm}};
   spec.signature = o.signature() + fmt::format(" frames={} data={:08x}", db.num_frames,
                                                crc32(vel.data(), vel.size() * sizeof(float)));
-  // Epoch e visits the frames in the order of a shuffle seeded by (seed, e):
-  // a function of the step alone, so a resume continues the same order.
-  std::vector<int64_t> order(static_cast<size_t>(db.num_frames));
-  int64_t order_epoch = -1;
   spec.step = [&](Random&, int64_t step) {
-    const int64_t epoch = step / per_epoch, k = step % per_epoch;
-    if (epoch != order_epoch) {
-      for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int64_t>(i);
-      Random shuffle(mix_seed(o.seed, 1000 + static_cast<uint64_t>(epoch)));
-      for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[static_cast<size_t>(shuffle.index(static_cast<int>(i + 1)))]);
-      order_epoch = epoch;
-    }
-    const Tensor frames = torch::from_blob(order.data() + k * B, {B}, torch::kInt64);
+    const Tensor frames = torch::from_blob(const_cast<int64_t*>(order.batch(step)), {B}, torch::kInt64);
     const Tensor x = batch_of(frames);
     const PaeOutput out = pae->forward(x);
     return torch::stack({(out.reconstruction - x).square().mean()});

@@ -11,6 +11,7 @@
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "motion/progress.h"
+#include "train/phase_trainer.h"
 #include "train/torch/flat_parameters.h"
 
 namespace trajaug {
@@ -30,6 +31,31 @@ std::string csv_text(const std::vector<std::string>& columns, const std::vector<
 }
 
 }  // namespace
+
+EpochOrder::EpochOrder(int64_t items, int batch, uint64_t seed, uint64_t stream)
+    : batch_(batch), per_epoch_(items / batch), seed_(seed), stream_(stream), order_(static_cast<size_t>(items)) {
+  if (per_epoch_ < 1) fail("training: {} items, fewer than one batch of {}", items, batch);
+}
+
+const int64_t* EpochOrder::batch(int64_t step) {
+  const int64_t epoch = step / per_epoch_;
+  if (epoch != epoch_) {
+    for (size_t i = 0; i < order_.size(); ++i) order_[i] = static_cast<int64_t>(i);
+    Random shuffle(mix_seed(seed_, stream_ + static_cast<uint64_t>(epoch)));
+    for (size_t i = order_.size() - 1; i > 0; --i) {
+      std::swap(order_[i], order_[static_cast<size_t>(shuffle.index(static_cast<int>(i + 1)))]);
+    }
+    epoch_ = epoch;
+  }
+  return order_.data() + (step % per_epoch_) * batch_;
+}
+
+void use_adamw_warm_restarts(TrainLoopSpec& spec, float lr, float weight_decay, int64_t first_period, float mult) {
+  spec.optimizer.kind = OptimizerKind::kAdamW;
+  spec.optimizer.amsgrad = false;
+  spec.optimizer.weight_decay = weight_decay;
+  spec.learning_rate = [=](int64_t step) { return cosine_restart_lr(lr, step, first_period, mult); };
+}
 
 TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, bool resume) {
   const std::string& name = spec.name;

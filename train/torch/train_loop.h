@@ -43,6 +43,28 @@ struct TrainLoopResult {
   double ms_forward = 0.0, ms_backward = 0.0, ms_update = 0.0;
 };
 
+// Epoch-based batches that a resume continues exactly: epoch e visits the
+// items in the order of a Fisher-Yates shuffle seeded by mix_seed(seed,
+// stream + e), so the batch of a step is a function of the step alone.
+class EpochOrder {
+ public:
+  EpochOrder(int64_t items, int batch, uint64_t seed, uint64_t stream);
+  int64_t batches_per_epoch() const { return per_epoch_; }
+  // The `batch` item indices of training step `step`.
+  const int64_t* batch(int64_t step);
+
+ private:
+  int batch_;
+  int64_t per_epoch_;
+  uint64_t seed_, stream_;
+  std::vector<int64_t> order_;
+  int64_t epoch_ = -1;
+};
+
+// AdamW (no AMSGrad) with cosine annealing and warm restarts, the first period
+// `first_period` steps, each next `mult` times longer (the PAE's and MANN's).
+void use_adamw_warm_restarts(TrainLoopSpec& spec, float lr, float weight_decay, int64_t first_period, float mult);
+
 // Trains in `out_dir`; with `resume`, continues from OUT/NAME.ckpt when it
 // exists. Throws Error on a non-finite loss (naming the step and term) and on
 // a checkpoint of other settings.
