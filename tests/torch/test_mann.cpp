@@ -62,9 +62,8 @@ TEST(Mann, FlatRuntimeMatchesTheLibTorchModuleAndTheFileRoundTrips) {
   const std::string dir = temp_dir("parity");
   train_mann(db, small_options(1), dir, false);
   const MannNet net = read_mann(dir + "/mann.bin");
-  // The same net rebuilt in LibTorch from the file's weights is not needed:
-  // train_mann exported it; compare against a fresh forward of the module by
-  // exporting a module built here with known weights.
+  // The trained file gives the layout and skeleton; the weights compared come
+  // from a module built here and exported into that net.
   MannModuleOptions mo;
   mo.x_size = net.layout.x_size();
   mo.g_size = net.layout.g_size();
