@@ -70,6 +70,14 @@ void AugmentOptions::validate() const {
   }
 }
 
+AugmentOptions augment_options_from_config(const YamlMap& m) {
+  AugmentOptions o = AugmentOptions::from_yaml(m.map("augment"), AugmentOptions{});
+  o.controls = ControlOptions::from_yaml(m.map("controls"), o.controls);
+  o.motion_matching = MotionMatchingOptions::from_yaml(m.map("motion_matching"), o.motion_matching);
+  o.validate();
+  return o;
+}
+
 MotionDatabase synthesize(const MotionMatchingData& data, const ControlTrajectory& controls, int start_frame, int warmup,
                           const std::string& name) {
   const MotionDatabase& src = data.db;

@@ -46,6 +46,10 @@ struct AugmentOptions {
   void validate() const;
 };
 
+// The augment options of a whole config: section `augment:` plus the shared
+// top-level `controls:` and `motion_matching:` sections; validated.
+AugmentOptions augment_options_from_config(const YamlMap& config);
+
 // MM driven by one control trajectory from database frame `start_frame` (root
 // at the origin); after `warmup` frames on the first input, every frame is
 // recorded. Ranges: one per control window, named NAME_wK.

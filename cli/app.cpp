@@ -1,22 +1,34 @@
 #include "cli/app.h"
 
+#include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
+#include <memory>
+#include <sstream>
 #include <thread>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
 #include "augment/control_generator.h"
+#include "augment/recorded_control.h"
 #include "augment/synthesis.h"
 #include "cli/info.h"
+#include "eval/controller_run.h"
 #include "eval/coverage.h"
+#include "eval/reproduce.h"
+#include "eval/test_sets.h"
+#include "models/lmm_controller.h"
+#include "models/mann.h"
+#include "models/mann_controller.h"
 #include "cli/version.h"
 #include "motion/bvh.h"
 #include "motion/database_builder.h"
 #include "motion/database_export.h"
 #include "motion/error.h"
+#include "motion/file_io.h"
 #include "motion/holden_io.h"
 #include "motion/progress.h"
 #include "motion/synth/synth_capture.h"
@@ -36,28 +48,21 @@ struct Globals {
   std::string config;
 };
 
-// The augment options of a config: `augment:` plus the shared `controls:` and
-// `motion_matching:` sections.
-AugmentOptions augment_options(const YamlMap& m) {
-  AugmentOptions o = AugmentOptions::from_yaml(m.map("augment"), AugmentOptions{});
-  o.controls = ControlOptions::from_yaml(m.map("controls"), o.controls);
-  o.motion_matching = MotionMatchingOptions::from_yaml(m.map("motion_matching"), o.motion_matching);
-  o.validate();
-  return o;
-}
-
 // The top-level sections a config may hold. Every section is validated at
 // load, whichever subcommand runs, so a typo anywhere in the file is reported.
 YamlMap load_config(const std::string& path) {
   if (path.empty()) return YamlMap::load_string("{}", "(no config)");
   YamlMap m = YamlMap::load_file(path);
-  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm", "phases", "mann"});
+  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm", "phases", "mann", "reproduce"});
+  if (m.has("reproduce")) {
+    ReproduceSettings::from_yaml(m.map("reproduce"), std::filesystem::path(path).parent_path().string());
+  }
   MannTrainOptions::from_yaml(m.map("mann"), MannTrainOptions{});
   PhaseOptions::from_yaml(m.map("phases"), PhaseOptions{});
   ImportOptions::from_yaml(m.map("import"), ImportOptions{});
   LmmTrainOptions::from_yaml(m.map("lmm"), LmmTrainOptions{});
   SynthOptions::from_yaml(m.map("synth"), SynthOptions{});
-  augment_options(m);
+  augment_options_from_config(m);
   return m;
 }
 
@@ -71,6 +76,98 @@ void ensure_parent_dir(const std::string& path) {
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty() && !std::filesystem::exists(parent)) {
     fail("{}: the output directory '{}' does not exist", path, parent.string());
+  }
+}
+
+std::vector<uint64_t> parse_seeds(const std::string& text) {
+  std::vector<uint64_t> out;
+  if (text.empty()) return out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    uint64_t v = 0;
+    const auto r = std::from_chars(item.data(), item.data() + item.size(), v);
+    if (item.empty() || r.ec != std::errc() || r.ptr != item.data() + item.size()) {
+      fail("--seeds '{}': expected comma-separated unsigned integers such as 1,2,3; found '{}'", text, item);
+    }
+    out.push_back(v);
+  }
+  return out;
+}
+
+SimulationOptions config_simulation(const YamlMap& config) {
+  return MotionMatchingOptions::from_yaml(config.map("motion_matching"), {}).simulation;
+}
+
+TestSet make_test_set(const YamlMap& config, const std::string& name, const std::string& recorded) {
+  const auto& rec = recorded_test_set_names();
+  if (std::find(rec.begin(), rec.end(), name) != rec.end()) {
+    if (recorded.empty()) fail("test set '{}': give --recorded simulation_*.bin (the recording it is cut from)", name);
+    const SimulationOptions sim = config_simulation(config);
+    RecordedControlOptions ro;
+    ro.walk_forward_mps = sim.walk_forward_mps;
+    ro.walk_side_mps = sim.walk_side_mps;
+    ro.walk_backward_mps = sim.walk_back_mps;
+    ro.run_forward_mps = sim.run_forward_mps;
+    ro.run_side_mps = sim.run_side_mps;
+    ro.run_backward_mps = sim.run_back_mps;
+    return recorded_test_set(name, recorded, ro);
+  }
+  return scripted_test_set(name, config_simulation(config));
+}
+
+// `trajaug eval`: one controller, one test set.
+void run_eval_command(const YamlMap& config, const std::string& controller, const std::string& model,
+                      const std::string& db_path, const std::string& set_name, const std::string& recorded,
+                      const std::string& bvh_dir, const std::string& json_path, const std::string& path_csv) {
+  const std::string skel_path = db_path.empty() && controller == "mm" ? model : db_path;
+  if (skel_path.empty()) fail("eval --controller {}: give --db DB.tadb (the skeleton and start pose)", controller);
+  const MotionDatabase db = load_tadb(skel_path);
+  const MotionMatchingOptions mm = MotionMatchingOptions::from_yaml(config.map("motion_matching"), {});
+  const TestSet set = make_test_set(config, set_name, recorded);
+  std::unique_ptr<MotionDatabase> search_db;
+  std::unique_ptr<MotionMatchingData> data;
+  std::unique_ptr<MannNet> mann;
+  std::unique_ptr<LmmNets> lmm;
+  std::unique_ptr<Controller> ctl;
+  if (controller == "mm") {
+    search_db = std::make_unique<MotionDatabase>(model == skel_path ? db : load_tadb(model));
+    data = std::make_unique<MotionMatchingData>(*search_db, mm);
+    ctl = std::make_unique<MotionMatchingController>(*data);
+  } else if (controller == "mann") {
+    mann = std::make_unique<MannNet>(read_mann(model + "/mann.bin"));
+    MannControllerOptions o;
+    o.simulation = mm.simulation;
+    ctl = std::make_unique<MannController>(*mann, o);
+  } else {
+    lmm = std::make_unique<LmmNets>(load_lmm_nets(model));
+    LmmOptions o;
+    o.simulation = mm.simulation;
+    o.fps = db.fps;
+    ctl = std::make_unique<LmmController>(*lmm, db.skeleton.parents, o);
+  }
+  const ControllerRecording rec = run_controller(*ctl, db.skeleton, evaluation_start_pose(db), set);
+  const ControllerScore score = score_run(rec, db.skeleton, set);
+  std::cout << fmt::format("{} on '{}': {} frames, travelled {:.1f} m\n", controller, set.name, score.frames, score.travelled_m);
+  std::cout << fmt::format("  foot skating (Eq. 5): {:.5f} m/frame at 30 Hz ({:.4f} m/s)\n",
+                           score.foot_skating.metres_per_frame_30hz, score.foot_skating.metres_per_second);
+  std::cout << fmt::format("  responsiveness (Eq. 6): {:.3f} s over {} of {} turns ({} not completed)\n",
+                           score.responsiveness.mean_delay_s, score.responsiveness.completed, score.responsiveness.turns,
+                           score.responsiveness.not_completed);
+  if (!json_path.empty()) {
+    ensure_parent_dir(json_path);
+    const std::string j = score_json(score) + "\n";
+    write_file_atomic(json_path, j.data(), j.size());
+  }
+  if (!path_csv.empty()) {
+    ensure_parent_dir(path_csv);
+    std::string text = "frame,x,z\n";
+    for (int f = 0; f < rec.frames; ++f) text += fmt::format("{},{:.4f},{:.4f}\n", f, rec.root(f).x(), rec.root(f).z());
+    write_file_atomic(path_csv, text.data(), text.size());
+  }
+  if (!bvh_dir.empty()) {
+    const auto paths = export_database_bvh(recording_database(rec, db, controller + "_" + set.name), bvh_dir);
+    spdlog::info("eval: wrote {}", paths.front());
   }
 }
 
@@ -124,6 +221,37 @@ int run_cli(int argc, char** argv) {
   std::string ctl_out, ctl_plots;
   ctl->add_option("--out", ctl_out, "output CSV (frame, path, stick, magnitude, gait one-hot, facing)")->required();
   ctl->add_option("--plot-data", ctl_plots, "also write PREFIX.csv, PREFIX.segments.csv, PREFIX.path.csv for scripts/plot_controls.py");
+  std::string ctl_test_set, ctl_recorded;
+  ctl->add_option("--test-set", ctl_test_set, "write this test set instead (walk, strafe, run, recorded-walk, recorded-run); "
+                  "its marked turns go to OUT.turns.csv");
+  ctl->add_option("--recorded", ctl_recorded, "with --test-set recorded-*: the simulation_*.bin it is cut from")
+      ->check(CLI::ExistingFile);
+
+  // eval
+  auto* ev = app.add_subcommand("eval", "steer a controller with a test set; foot skating (Eq. 5) and responsiveness (Eq. 6)");
+  std::string ev_controller, ev_model, ev_db, ev_set, ev_recorded, ev_bvh, ev_json, ev_path;
+  ev->add_option("--controller", ev_controller, "mm, mann or lmm")->required()->check(CLI::IsMember({"mm", "mann", "lmm"}));
+  ev->add_option("--model", ev_model, "mm: the .tadb to search; mann: a folder with mann.bin; lmm: a folder of LMM nets")
+      ->required()->check(CLI::ExistingPath);
+  ev->add_option("--db", ev_db, "the database giving the skeleton, contact thresholds and start pose "
+                 "(default for mm: --model)")->check(CLI::ExistingFile);
+  ev->add_option("--test-set", ev_set, "walk, strafe, run, recorded-walk, recorded-run")->required();
+  ev->add_option("--recorded", ev_recorded, "with a recorded-* test set: the simulation_*.bin")->check(CLI::ExistingFile);
+  ev->add_option("--bvh", ev_bvh, "also write the produced motion as BVH into DIR");
+  ev->add_option("--json", ev_json, "also write the score as JSON");
+  ev->add_option("--path-csv", ev_path, "also write the root path (frame,x,z) as CSV");
+
+  // reproduce
+  auto* rep = app.add_subcommand("reproduce", "the paper's Table 1: three datasets, phases, MANN and LMM, evaluation, figures");
+  std::string rep_out, rep_bvh, rep_profile = "lafan1", rep_seeds, rep_script;
+  bool rep_no_figures = false;
+  rep->add_option("--out", rep_out, "output folder (cached stages are reused)")->required();
+  rep->add_option("--source-bvh", rep_bvh, "source BVH folder (e.g. LaFAN1) instead of the procedural capture")
+      ->check(CLI::ExistingPath);
+  rep->add_option("--profile", rep_profile, "skeleton profile of --source-bvh (default lafan1)");
+  rep->add_option("--seeds", rep_seeds, "training seeds, e.g. 1,2,3 (default: the config's)");
+  rep->add_flag("--no-figures", rep_no_figures, "skip the figures (matplotlib)");
+  rep->add_option("--figure-script", rep_script, "the figure script (default: the source tree's scripts/plot_reproduce.py)");
 
   // augment
   auto* aug = app.add_subcommand("augment", "synthesize an augmented database by steering motion matching along random controls");
@@ -238,6 +366,35 @@ int run_cli(int argc, char** argv) {
       }
       save_tadb(imp_out, db);
       spdlog::info("import: wrote {} ({} frames, {} ranges)", imp_out, db.num_frames, db.ranges.size());
+    } else if (*ctl && !ctl_test_set.empty()) {
+      ensure_parent_dir(ctl_out);
+      const TestSet set = make_test_set(config, ctl_test_set, ctl_recorded);
+      write_controls_csv(ctl_out, set.controls);
+      write_test_turns_csv(ctl_out + ".turns.csv", set);
+      spdlog::info("controls: wrote test set '{}' to {} ({} frames, {} marked turns in {}.turns.csv)", set.name, ctl_out,
+                   set.controls.num_frames(), set.turns.size(), ctl_out);
+    } else if (*ev) {
+      run_eval_command(config, ev_controller, ev_model, ev_db, ev_set, ev_recorded, ev_bvh, ev_json, ev_path);
+    } else if (*rep) {
+#ifdef TRAJAUG_HAVE_TORCH
+      if (g.config.empty()) fail("reproduce: give --config configs/PRESET.yaml (before the subcommand)");
+      ReproduceOptions ro;
+      ro.config_path = g.config;
+      ro.out_dir = rep_out;
+      ro.source_bvh = rep_bvh;
+      ro.profile = rep_profile;
+      ro.seeds = parse_seeds(rep_seeds);
+      ro.threads = threads;
+      ro.train_threads = g.threads > 0 ? g.threads : 1;
+      ro.figures = !rep_no_figures;
+      ro.figure_script = rep_script.empty() ? std::string(TRAJAUG_SCRIPTS_DIR) + "/plot_reproduce.py" : rep_script;
+      ro.python = std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+      const Table1 t = run_reproduce(ro);
+      std::cout << table1_markdown(t);
+      if (!t.complete()) spdlog::warn("reproduce: some cells have no score (see table1.md)");
+#else
+      fail("reproduce: this build has no LibTorch (configure with -DTRAJAUG_WITH_TORCH=ON)");
+#endif
     } else if (*ctl) {
       ControlOptions co = ControlOptions::from_yaml(config.map("controls"), ControlOptions{});
       ensure_parent_dir(ctl_out);
@@ -247,7 +404,7 @@ int run_cli(int argc, char** argv) {
       spdlog::info("controls: wrote {} ({} frames, {} windows)", ctl_out, gen.trajectory.num_frames(),
                    gen.trajectory.window_starts.size());
     } else if (*aug) {
-      AugmentOptions ao = augment_options(config);
+      AugmentOptions ao = augment_options_from_config(config);
       ao.threads = threads;
       ensure_parent_dir(aug_out);
       const MotionDatabase source = load_tadb(aug_source);

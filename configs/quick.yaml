@@ -36,6 +36,8 @@ phases:
   channels: 5
   window_s: 2.0
   epochs: 10
+  # One budget for every dataset (TrajAug is 6x the source): 2000 batches.
+  iterations: 2000
   restart_epochs: 10
   learning_rate: 0.001
 mann:
@@ -43,3 +45,14 @@ mann:
   width: 512
   epochs: 20
   restart_epochs: 10
+  # One budget for every dataset: 8000 batches of 32, one cosine decay.
+  iterations: 8000
+reproduce:
+  # `scripts/run.sh`: Table 1 on the embedded procedural capture. Paths are
+  # relative to this file.
+  seeds: [1]
+  controllers: [mann, lmm, mm]
+  test_sets: [walk, strafe, run, recorded-walk, recorded-run]
+  recorded_walk: ../data/holden-lmm/simulation_walk.bin
+  recorded_run: ../data/holden-lmm/simulation_run.bin
+  manual_mirror: true

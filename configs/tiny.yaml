@@ -21,6 +21,7 @@ lmm:
   checkpoint_every: 100
 phases:
   epochs: 3
+  iterations: 300
   restart_epochs: 3
   learning_rate: 0.001
   log_every: 20
@@ -28,6 +29,17 @@ mann:
   # Narrow experts and a few epochs: the mechanics in CI.
   width: 128
   epochs: 6
+  iterations: 300
   restart_epochs: 6
   log_every: 20
   checkpoint_every: 1000
+reproduce:
+  # The whole chain of `trajaug reproduce` in a few minutes (a CI test checks
+  # that every cell of the table is finite). Paths are relative to this file.
+  seeds: [1]
+  controllers: [mann, lmm, mm]
+  test_sets: [walk, strafe, run]
+  recorded_walk: ../data/holden-lmm/simulation_walk.bin
+  recorded_run: ../data/holden-lmm/simulation_run.bin
+  manual_mirror: false
+  coverage_samples: 2000

@@ -42,6 +42,8 @@ YamlMap YamlMap::load_string(const std::string& text, const std::string& source)
 YamlMap::YamlMap(YAML::Node node, std::string source, std::string path)
     : node_(std::move(node)), source_(std::move(source)), path_(std::move(path)) {}
 
+std::string YamlMap::dump() const { return node_ ? YAML::Dump(node_) : std::string(); }
+
 std::string YamlMap::where(const std::string& key) const {
   const std::string full = join_path(path_, key);
   YAML::Node n = node_[key];

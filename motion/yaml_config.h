@@ -38,6 +38,8 @@ class YamlMap {
   std::vector<std::string> strings(const std::string& key) const;          // required list
 
   const std::string& source() const { return source_; }
+  // The mapping as YAML text (keys in file order): what a cache key hashes.
+  std::string dump() const;
   // "file: key 'a.b' (line N)" for error messages.
   std::string where(const std::string& key) const;
 

@@ -8,7 +8,7 @@
 namespace trajaug {
 
 MannTrainOptions MannTrainOptions::from_yaml(const YamlMap& m, MannTrainOptions d) {
-  m.expect_keys({"experts", "gating_hidden", "width", "layers", "dropout", "epochs", "batch_size", "learning_rate",
+  m.expect_keys({"experts", "gating_hidden", "width", "layers", "dropout", "epochs", "iterations", "batch_size", "learning_rate",
                  "weight_decay", "restart_epochs", "restart_mult", "foot_skating_weight", "bone_length_weight",
                  "checkpoint_every", "log_every", "seed"});
   d.experts = m.integer("experts", d.experts, 1, 64);
@@ -18,6 +18,7 @@ MannTrainOptions MannTrainOptions::from_yaml(const YamlMap& m, MannTrainOptions 
   d.hidden.assign(static_cast<size_t>(layers - 1), width);
   d.dropout = static_cast<float>(m.number("dropout", d.dropout, 0.0, 0.95));
   d.epochs = m.integer("epochs", d.epochs, 1, 1 << 20);
+  d.iterations = m.integer64("iterations", d.iterations, 0, int64_t{1} << 40);
   d.batch_size = m.integer("batch_size", d.batch_size, 1, 1 << 16);
   d.learning_rate = static_cast<float>(m.number("learning_rate", d.learning_rate, 1e-12, 10.0));
   d.weight_decay = static_cast<float>(m.number("weight_decay", d.weight_decay, 0.0, 1.0));
@@ -47,9 +48,9 @@ void MannTrainOptions::validate() const {
 std::string MannTrainOptions::signature() const {
   return fmt::format(
       "mann experts={} gating={} hidden=[{}] dropout={:a} batch={} lr={:a} wd={:a} restart={} mult={:a} fs={:a} bl={:a} "
-      "seed={}",
+      "seed={} iterations={}",
       experts, gating_hidden, fmt::join(hidden, ","), dropout, batch_size, learning_rate, weight_decay, restart_epochs,
-      restart_mult, foot_skating_weight, bone_length_weight, seed);
+      restart_mult, foot_skating_weight, bone_length_weight, seed, iterations);
 }
 
 }  // namespace trajaug

@@ -24,6 +24,10 @@ struct MannTrainOptions {
   std::vector<int> hidden = {512, 512};  // three motion layers
   float dropout = 0.3f;
   int epochs = 250;
+  // > 0: train exactly this many batches instead of `epochs` passes (one
+  // budget for datasets of different sizes); the cosine schedule is then one
+  // decay over the run (no warm restarts).
+  int64_t iterations = 0;
   int batch_size = 32;
   float learning_rate = 1e-3f;
   float weight_decay = 1e-4f;
@@ -37,7 +41,7 @@ struct MannTrainOptions {
   int threads = 1;
 
   // Section `mann:` with keys experts, gating_hidden, width, layers, dropout,
-  // epochs, batch_size, learning_rate, weight_decay, restart_epochs,
+  // epochs, iterations, batch_size, learning_rate, weight_decay, restart_epochs,
   // restart_mult, foot_skating_weight, bone_length_weight, checkpoint_every,
   // log_every, seed.
   static MannTrainOptions from_yaml(const YamlMap& m, MannTrainOptions defaults);

@@ -10,12 +10,13 @@
 namespace trajaug {
 
 PhaseOptions PhaseOptions::from_yaml(const YamlMap& m, PhaseOptions d) {
-  m.expect_keys({"channels", "window_s", "sample_fps", "epochs", "batch_size", "learning_rate", "weight_decay", "restart_epochs",
+  m.expect_keys({"channels", "window_s", "sample_fps", "epochs", "iterations", "batch_size", "learning_rate", "weight_decay", "restart_epochs",
                  "restart_mult", "checkpoint_every", "log_every", "seed"});
   d.channels = m.integer("channels", d.channels, 1, 64);
   d.window_s = static_cast<float>(m.number("window_s", d.window_s, 0.1, 60.0));
   d.sample_fps = static_cast<float>(m.number("sample_fps", d.sample_fps, 1.0, 1000.0));
   d.epochs = m.integer("epochs", d.epochs, 1, 1 << 20);
+  d.iterations = m.integer64("iterations", d.iterations, 0, int64_t{1} << 40);
   d.batch_size = m.integer("batch_size", d.batch_size, 1, 1 << 16);
   d.learning_rate = static_cast<float>(m.number("learning_rate", d.learning_rate, 1e-12, 10.0));
   d.weight_decay = static_cast<float>(m.number("weight_decay", d.weight_decay, 0.0, 1.0));
@@ -47,8 +48,8 @@ int PhaseOptions::window_samples(float fps) const {
 }
 
 std::string PhaseOptions::signature() const {
-  return fmt::format("pae channels={} window={:a} sample_fps={:a} batch={} lr={:a} wd={:a} restart={} mult={:a} seed={}", channels,
-                     window_s, sample_fps, batch_size, learning_rate, weight_decay, restart_epochs, restart_mult, seed);
+  return fmt::format("pae channels={} window={:a} sample_fps={:a} batch={} lr={:a} wd={:a} restart={} mult={:a} seed={} iterations={}", channels,
+                     window_s, sample_fps, batch_size, learning_rate, weight_decay, restart_epochs, restart_mult, seed, iterations);
 }
 
 float cosine_restart_lr(float lr0, int64_t step, int64_t first_period, float mult) {

@@ -20,6 +20,10 @@ struct PhaseOptions {
   float window_s = 2.0f;    // the window, centred on the frame
   float sample_fps = 30.0f; // the window's sampling rate (a stride over the database's frames)
   int epochs = 30;
+  // > 0: train exactly this many batches instead of `epochs` passes (one
+  // budget for datasets of different sizes); the cosine schedule is then one
+  // decay over the run (no warm restarts).
+  int64_t iterations = 0;
   int batch_size = 32;
   float learning_rate = 1e-4f;
   float weight_decay = 1e-4f;
@@ -30,7 +34,7 @@ struct PhaseOptions {
   uint64_t seed = 1234;
   int threads = 1;
 
-  // Section `phases:` with keys channels, window_s, sample_fps, epochs, batch_size,
+  // Section `phases:` with keys channels, window_s, sample_fps, epochs, iterations, batch_size,
   // learning_rate, weight_decay, restart_epochs, restart_mult,
   // checkpoint_every, log_every, seed.
   static PhaseOptions from_yaml(const YamlMap& m, PhaseOptions defaults);

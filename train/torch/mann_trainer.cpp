@@ -98,11 +98,12 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   TrainLoopSpec spec;
   spec.name = "mann";
   spec.label = "mann";
-  spec.iterations = per_epoch * o.epochs;
+  spec.iterations = o.iterations > 0 ? o.iterations : per_epoch * o.epochs;
   spec.checkpoint_every = o.checkpoint_every;
   spec.log_every = o.log_every;
   spec.seed = mix_seed(o.seed, 22);
-  use_adamw_warm_restarts(spec, o.learning_rate, o.weight_decay, per_epoch * o.restart_epochs, o.restart_mult);
+  use_adamw_warm_restarts(spec, o.learning_rate, o.weight_decay, o.iterations > 0 ? o.iterations : per_epoch * o.restart_epochs,
+                          o.iterations > 0 ? 1.0f : o.restart_mult);
   spec.terms = {"l1", "foot_skating", "bone_length"};
   spec.parameters = mann->parameters();
   spec.signature = o.signature() + fmt::format(" pairs={} data={:08x}", data.size(), fingerprint);

@@ -101,11 +101,12 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   TrainLoopSpec spec;
   spec.name = "pae";
   spec.label = "phases pae";
-  spec.iterations = per_epoch * o.epochs;
+  spec.iterations = o.iterations > 0 ? o.iterations : per_epoch * o.epochs;
   spec.checkpoint_every = o.checkpoint_every;
   spec.log_every = o.log_every;
   spec.seed = mix_seed(o.seed, 8);
-  use_adamw_warm_restarts(spec, o.learning_rate, o.weight_decay, per_epoch * o.restart_epochs, o.restart_mult);
+  use_adamw_warm_restarts(spec, o.learning_rate, o.weight_decay, o.iterations > 0 ? o.iterations : per_epoch * o.restart_epochs,
+                          o.iterations > 0 ? 1.0f : o.restart_mult);
   spec.terms = {"reconstruction"};
   spec.parameters = pae->parameters();
   std::vector<float> norm = mean;

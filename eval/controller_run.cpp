@@ -1,0 +1,142 @@
+#include "eval/controller_run.h"
+
+#include <cmath>
+
+#include "motion/error.h"
+
+namespace trajaug {
+
+std::vector<Vec3> ControllerRecording::root_path() const {
+  std::vector<Vec3> out(frames);
+  for (int f = 0; f < frames; ++f) out[f] = root(f);
+  return out;
+}
+
+Pose evaluation_start_pose(const MotionDatabase& db) {
+  if (db.num_frames == 0 || db.ranges.empty()) fail("evaluation start pose: the database has no frames");
+  int frame = 0;
+  for (const ClipRange& r : db.ranges) {
+    if (db.gait_speed[r.start] == GaitSpeed::kIdle) {
+      frame = r.start;
+      break;
+    }
+  }
+  Pose p;
+  for (int j = 0; j < db.num_bones; ++j) {
+    p.positions.push_back(db.bone_positions[db.index(frame, j)]);
+    p.rotations.push_back(db.bone_rotations[db.index(frame, j)]);
+    p.velocities.push_back(Vec3::Zero());
+    p.angular_velocities.push_back(Vec3::Zero());
+  }
+  p.positions[0] = Vec3::Zero();
+  p.rotations[0] = Quat::Identity();
+  p.contacts.assign(db.num_contacts(), 1);
+  return p;
+}
+
+ControllerRecording run_controller(Controller& controller, const Skeleton& skeleton, const Pose& start,
+                                   const TestSet& set) {
+  set.validate();
+  const int nb = skeleton.num_bones();
+  if (std::abs(controller.fps() - set.controls.fps) > 1e-3f) {
+    fail("eval '{}': the controller runs at {:g} Hz, the test set at {:g} Hz", set.name, controller.fps(), set.controls.fps);
+  }
+  if (start.num_bones() != nb) fail("eval '{}': start pose has {} bones, the skeleton {}", set.name, start.num_bones(), nb);
+  ControllerRecording rec;
+  rec.fps = set.controls.fps;
+  rec.frames = set.controls.num_frames();
+  rec.bones = nb;
+  rec.num_contacts = static_cast<int>(start.contacts.size());
+  const size_t total = static_cast<size_t>(rec.frames) * nb;
+  rec.local_positions.resize(total);
+  rec.local_rotations.resize(total);
+  rec.world_positions.resize(total);
+  rec.contacts.assign(static_cast<size_t>(rec.frames) * rec.num_contacts, 0);
+  std::vector<Quat> world_rot(nb);
+  controller.reset(start);
+  for (int f = 0; f < rec.frames; ++f) {
+    const Pose& p = controller.step(set.controls.inputs[f]);
+    if (p.num_bones() != nb) fail("eval '{}': frame {}: the controller gave {} bones, expected {}", set.name, f, p.num_bones(), nb);
+    for (int b = 0; b < nb; ++b) {
+      if (!p.positions[b].allFinite() || !p.rotations[b].coeffs().allFinite()) {
+        fail("eval '{}': frame {}: bone {} ({}) is not finite: the controller diverged", set.name, f, b, skeleton.names[b]);
+      }
+    }
+    const size_t o = static_cast<size_t>(f) * nb;
+    std::copy(p.positions.begin(), p.positions.end(), rec.local_positions.begin() + o);
+    std::copy(p.rotations.begin(), p.rotations.end(), rec.local_rotations.begin() + o);
+    forward_kinematics(skeleton.parents, p.positions.data(), p.rotations.data(), &rec.world_positions[o], world_rot.data());
+    for (int c = 0; c < rec.num_contacts && c < static_cast<int>(p.contacts.size()); ++c) {
+      rec.contacts[static_cast<size_t>(f) * rec.num_contacts + c] = p.contacts[c];
+    }
+  }
+  return rec;
+}
+
+ControllerScore score_run(const ControllerRecording& run, const Skeleton& skeleton, const TestSet& set,
+                          const ResponsivenessOptions& options) {
+  if (run.frames != set.controls.num_frames()) {
+    fail("eval '{}': the run has {} frames, the test set {}", set.name, run.frames, set.controls.num_frames());
+  }
+  ControllerScore s;
+  s.test_set = set.name;
+  s.frames = run.frames;
+  s.foot_skating = foot_skating(skeleton, run.world_positions, run.frames, run.fps);
+  const std::vector<Vec3> path = run.root_path();
+  s.responsiveness = responsiveness(set.controls, set.turns, path, options);
+  for (int f = 1; f < run.frames; ++f) {
+    const Vec3 d = path[f] - path[f - 1];
+    s.travelled_m += std::hypot(d.x(), d.z());
+  }
+  return s;
+}
+
+MotionDatabase recording_database(const ControllerRecording& run, const MotionDatabase& like, const std::string& name) {
+  MotionDatabase db;
+  db.skeleton = like.skeleton;
+  db.profile = like.profile;
+  db.fps = run.fps;
+  db.num_frames = run.frames;
+  db.num_bones = run.bones;
+  db.bone_positions = run.local_positions;
+  db.bone_rotations = run.local_rotations;
+  db.bone_velocities.assign(run.local_positions.size(), Vec3::Zero());
+  db.bone_angular_velocities.assign(run.local_positions.size(), Vec3::Zero());
+  for (int f = 0; f < run.frames; ++f) {
+    const int a = f > 0 ? f - 1 : f, b = f + 1 < run.frames ? f + 1 : f;
+    if (a == b) continue;
+    const float dt = (b - a) / run.fps;
+    for (int j = 0; j < run.bones; ++j) {
+      const size_t i = db.index(f, j), ia = db.index(a, j), ib = db.index(b, j);
+      db.bone_velocities[i] = (run.local_positions[ib] - run.local_positions[ia]) / dt;
+      db.bone_angular_velocities[i] =
+          quat_to_scaled_angle_axis(quat_abs(run.local_rotations[ib] * run.local_rotations[ia].conjugate())) / dt;
+    }
+  }
+  db.contact_bones = like.contact_bones;
+  db.contacts.assign(static_cast<size_t>(run.frames) * like.contact_bones.size(), 0);
+  if (run.num_contacts == like.num_contacts()) db.contacts = run.contacts;
+  db.gait_speed.assign(run.frames, GaitSpeed::kIdle);
+  db.gait_direction.assign(run.frames, GaitDirection::kForward);
+  db.ranges.push_back({0, run.frames, name, false});
+  db.validate();
+  return db;
+}
+
+std::string score_json(const ControllerScore& s) {
+  const Responsiveness& r = s.responsiveness;
+  std::string turns;
+  for (size_t i = 0; i < r.per_turn.size(); ++i) {
+    const TurnResponse& t = r.per_turn[i];
+    turns += fmt::format("{}{{\"stick_apex\": {}, \"motion_apex\": {}, \"completed\": {}, \"delay_s\": {}}}",
+                         i ? ", " : "", t.stick_apex, t.motion_apex, t.completed ? "true" : "false", t.delay_s);
+  }
+  return fmt::format(
+      "{{\"test_set\": \"{}\", \"frames\": {}, \"foot_skating_m_per_frame_30hz\": {}, \"foot_skating_m_per_s\": {}, "
+      "\"responsiveness_s\": {}, \"turns\": {}, \"turns_completed\": {}, \"turns_not_completed\": {}, "
+      "\"travelled_m\": {}, \"per_turn\": [{}]}}",
+      s.test_set, s.frames, s.foot_skating.metres_per_frame_30hz, s.foot_skating.metres_per_second, r.mean_delay_s,
+      r.turns, r.completed, r.not_completed, s.travelled_m, turns);
+}
+
+}  // namespace trajaug

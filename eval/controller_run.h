@@ -1,0 +1,64 @@
+#pragma once
+// Steering a controller with a test set and scoring what it does (`trajaug
+// eval`): the controller starts from a fixed pose, takes one control input per
+// frame, and every produced pose is recorded (full pose, world joints, root
+// path). The score is the paper's foot skating (Eq. 5) over the whole run and
+// responsiveness (Eq. 6) over the set's marked turns.
+
+#include <string>
+#include <vector>
+
+#include "augment/controller.h"
+#include "eval/foot_skating.h"
+#include "eval/responsiveness.h"
+#include "eval/test_sets.h"
+#include "motion/database.h"
+
+namespace trajaug {
+
+struct ControllerRecording {
+  float fps = 60.0f;
+  int frames = 0, bones = 0;
+  std::vector<Vec3> local_positions;  // [frame * bones + bone], as the controller gave them (bone 0 world)
+  std::vector<Quat> local_rotations;
+  std::vector<Vec3> world_positions;  // forward kinematics of the above
+  std::vector<uint8_t> contacts;      // [frame * contacts + c], the controller's own contact flags
+  int num_contacts = 0;
+
+  Vec3 root(int f) const { return local_positions[static_cast<size_t>(f) * bones]; }
+  std::vector<Vec3> root_path() const;
+};
+
+// The fixed start pose of every evaluation: the first frame of the
+// database's first standing range (idle gait) — or frame 0 when none stands —
+// with its root moved to the origin facing +Z, zero velocities and both feet
+// in contact. Controllers trained on different datasets of one source start
+// from the same pose when given that source.
+Pose evaluation_start_pose(const MotionDatabase& db);
+
+// Steers `controller` (reset to `start`) with every input of `set`. Throws
+// Error naming the set, the frame and the bone when a pose is not finite or has
+// the wrong number of bones, and when the controller's rate differs from the
+// set's.
+ControllerRecording run_controller(Controller& controller, const Skeleton& skeleton, const Pose& start,
+                                   const TestSet& set);
+
+struct ControllerScore {
+  std::string test_set;
+  FootSkating foot_skating;      // Eq. (5)
+  Responsiveness responsiveness;  // Eq. (6)
+  double travelled_m = 0.0;      // ground-plane length of the root path
+  int frames = 0;
+};
+
+ControllerScore score_run(const ControllerRecording& run, const Skeleton& skeleton, const TestSet& set,
+                          const ResponsivenessOptions& options = {});
+
+// The run as a one-range database of `like`'s skeleton (for BVH export):
+// velocities by finite differences, contacts as recorded, gait idle.
+MotionDatabase recording_database(const ControllerRecording& run, const MotionDatabase& like, const std::string& name);
+
+// JSON object of a score (fixed key order; numbers in shortest round-trip form).
+std::string score_json(const ControllerScore& score);
+
+}  // namespace trajaug

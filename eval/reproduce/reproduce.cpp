@@ -1,0 +1,447 @@
+// run_reproduce(): the chain of eval/reproduce.h. Data stages, training and
+// evaluation are the same functions the single subcommands call.
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+
+#include <spdlog/spdlog.h>
+
+#include "augment/features.h"
+#include "augment/motion_matching.h"
+#include "augment/recorded_control.h"
+#include "augment/synthesis.h"
+#include "cli/version.h"
+#include "eval/controller_run.h"
+#include "eval/coverage.h"
+#include "eval/reproduce.h"
+#include "eval/test_sets.h"
+#include "models/lmm_controller.h"
+#include "models/mann.h"
+#include "models/mann_controller.h"
+#include "motion/database_builder.h"
+#include "motion/database_export.h"
+#include "motion/error.h"
+#include "motion/file_io.h"
+#include "motion/skeleton_profile.h"
+#include "motion/synth/synth_capture.h"
+#include "motion/tadb_io.h"
+#include "motion/yaml_config.h"
+#include "train/lmm_trainer.h"
+#include "train/mann_trainer.h"
+#include "train/phase_trainer.h"
+
+namespace trajaug {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Dataset {
+  std::string title;  // Original, Manual, TrajAug (table rows)
+  std::string id;     // original, manual, trajaug (file names)
+  std::string key;    // the stage key of its .tadb
+  std::string path;
+  std::string phases_key, phases_path;
+};
+
+// OUT/cache/STAGE.key holds the key a stage's outputs were made with.
+class StageCache {
+ public:
+  explicit StageCache(std::string dir) : dir_(std::move(dir)) { fs::create_directories(dir_); }
+  bool fresh(const std::string& stage, const std::string& key, const std::vector<std::string>& outputs) const {
+    const std::string file = dir_ + "/" + stage + ".key";
+    if (!fs::exists(file)) return false;
+    if (read_text_file(file, 4096) != key + "\n") return false;
+    return std::all_of(outputs.begin(), outputs.end(), [](const std::string& p) { return fs::exists(p); });
+  }
+  void store(const std::string& stage, const std::string& key) const {
+    const std::string text = key + "\n";
+    write_file_atomic(dir_ + "/" + stage + ".key", text.data(), text.size());
+  }
+  void forget(const std::string& stage) const { fs::remove(dir_ + "/" + stage + ".key"); }
+
+ private:
+  std::string dir_;
+};
+
+class Chain {
+ public:
+  Chain(const ReproduceOptions& o, const YamlMap& config, const ReproduceSettings& s)
+      : o_(o), config_(config), s_(s), cache_(o.out_dir + "/cache") {}
+
+  // Runs `make` unless the stage's key and outputs are current. The key file
+  // is removed first and written last, so an interrupted stage reruns.
+  template <class Make>
+  void stage(const std::string& name, const std::string& key, const std::vector<std::string>& outputs, Make make) {
+    ++done_;
+    if (cache_.fresh(name, key, outputs)) {
+      spdlog::info("reproduce: {} is current (key {})", name, key);
+      return;
+    }
+    spdlog::info("reproduce: {} (key {})", name, key);
+    cache_.forget(name);
+    const auto t0 = std::chrono::steady_clock::now();
+    make();
+    for (const std::string& p : outputs) {
+      if (!fs::exists(p)) fail("reproduce: stage {} did not write {}", name, p);
+    }
+    cache_.store(name, key);
+    spdlog::info("reproduce: {} done in {:.1f} s", name,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+
+  std::string key(std::initializer_list<std::string> parts) const {
+    std::string text = std::string("trajaug ") + TRAJAUG_VERSION;
+    for (const std::string& p : parts) text += "\n--\n" + p;
+    return fnv1a_hex(text);
+  }
+  std::string section(const std::string& name) const { return name + ":\n" + config_.map(name).dump(); }
+
+  const ReproduceOptions& o_;
+  const YamlMap& config_;
+  const ReproduceSettings& s_;
+  StageCache cache_;
+  int done_ = 0;
+};
+
+ControlTrajectory mirrored(const ControlTrajectory& c) {
+  ControlTrajectory m = c;
+  for (ControlInput& in : m.inputs) {
+    in.stick.x() = -in.stick.x();
+    in.facing.x() = -in.facing.x();
+  }
+  for (Vec3& p : m.path) p.x() = -p.x();
+  m.source = c.source + " (mirrored)";
+  return m;
+}
+
+std::string join_hashes(const std::vector<std::string>& files) {
+  std::string out;
+  for (const std::string& f : files) out += f + " " + file_hash_hex(f) + "\n";
+  return out;
+}
+
+std::vector<std::string> bvh_files(const std::string& dir) {
+  std::vector<std::string> out;
+  if (fs::is_regular_file(dir)) return {dir};
+  if (!fs::is_directory(dir)) fail("reproduce: --source-bvh {}: not a file or a folder", dir);
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (e.is_regular_file() && ext == ".bvh") out.push_back(e.path().string());
+  }
+  std::sort(out.begin(), out.end());
+  if (out.empty()) fail("reproduce: --source-bvh {}: no .bvh files in the folder", dir);
+  return out;
+}
+
+void store_normalisation(MotionDatabase& db, const MotionMatchingOptions& mm, const std::string& what) {
+  try {
+    store_feature_normalisation(db, mm.features);
+  } catch (const Error& e) {
+    spdlog::warn("reproduce: {}: no feature normalisation stored: {}", what, e.what());
+  }
+}
+
+void write_path_csv(const std::string& path, const ControllerRecording& rec) {
+  std::string text = "frame,x,z\n";
+  for (int f = 0; f < rec.frames; ++f) {
+    const Vec3 r = rec.root(f);
+    text += fmt::format("{},{:.4f},{:.4f}\n", f, r.x(), r.z());
+  }
+  write_file_atomic(path, text.data(), text.size());
+}
+
+std::string quoted(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+}  // namespace
+
+Table1 run_reproduce(const ReproduceOptions& o) {
+  const auto t_start = std::chrono::steady_clock::now();
+  if (o.config_path.empty()) fail("reproduce: give --config PRESET.yaml");
+  if (o.out_dir.empty()) fail("reproduce: give --out DIR");
+  const YamlMap config = YamlMap::load_file(o.config_path);
+  const std::string base = fs::path(o.config_path).parent_path().string();
+  ReproduceSettings s = ReproduceSettings::from_yaml(config.map("reproduce"), base);
+  if (!o.seeds.empty()) s.seeds = o.seeds;
+  s.validate();
+  for (const char* dir : {"", "/datasets", "/phases", "/models", "/eval", "/coverage", "/test_sets"}) {
+    fs::create_directories(o.out_dir + std::string(dir));
+  }
+  Chain chain(o, config, s);
+  const MotionMatchingOptions mm = MotionMatchingOptions::from_yaml(config.map("motion_matching"), {});
+  const ImportOptions import_opt = [&] {
+    ImportOptions io = ImportOptions::from_yaml(config.map("import"), ImportOptions{});
+    io.threads = o.threads;
+    return io;
+  }();
+  const std::string data_dir = o.out_dir + "/datasets";
+
+  // --- Original: the source capture.
+  Dataset original{"Original", "original", "", data_dir + "/original.tadb", "", ""};
+  if (!o.source_bvh.empty()) {
+    const std::vector<std::string> files = bvh_files(o.source_bvh);
+    original.key = chain.key({"source bvh", join_hashes(files), "profile " + o.profile, chain.section("import"),
+                              chain.section("motion_matching")});
+    chain.stage("original", original.key, {original.path}, [&] {
+      MotionDatabase db = import_bvh({o.source_bvh}, SkeletonProfile::load(o.profile), import_opt);
+      store_normalisation(db, mm, "original");
+      save_tadb(original.path, db);
+    });
+  } else {
+    original.key = chain.key({"source synth", chain.section("synth"), chain.section("import"), chain.section("motion_matching")});
+    chain.stage("original", original.key, {original.path}, [&] {
+      SynthOptions so = SynthOptions::from_yaml(config.map("synth"), SynthOptions{});
+      so.threads = o.threads;
+      MotionDatabase db = capture_database(generate_capture(so), import_opt);
+      store_normalisation(db, mm, "original");
+      save_tadb(original.path, db);
+    });
+  }
+
+  // --- Manual: motion matching steered by recorded human control.
+  RecordedControlOptions rco;
+  rco.walk_forward_mps = mm.simulation.walk_forward_mps;
+  rco.walk_side_mps = mm.simulation.walk_side_mps;
+  rco.walk_backward_mps = mm.simulation.walk_back_mps;
+  rco.run_forward_mps = mm.simulation.run_forward_mps;
+  rco.run_side_mps = mm.simulation.run_side_mps;
+  rco.run_backward_mps = mm.simulation.run_back_mps;
+  std::vector<std::string> manual_inputs;
+  if (!s.recorded_walk.empty()) manual_inputs.push_back(s.recorded_walk);
+  if (!s.recorded_run.empty()) manual_inputs.push_back(s.recorded_run);
+  Dataset manual{"Manual", "manual", "", data_dir + "/manual.tadb", "", ""};
+  manual.key = chain.key({"manual", original.key, join_hashes(manual_inputs), join_hashes(s.gamepad_logs),
+                          fmt::format("mirror {} original {} warmup {}", s.manual_mirror, s.manual_include_original,
+                                      s.warmup_frames),
+                          chain.section("motion_matching")});
+  chain.stage("manual", manual.key, {manual.path}, [&] {
+    const MotionDatabase source = load_tadb(original.path);
+    std::vector<ControlTrajectory> controls;
+    for (const std::string& f : manual_inputs) {
+      controls.push_back(split_recorded(load_recorded_control(f, rco), kRecordedTrainFraction).first);
+    }
+    for (const std::string& f : s.gamepad_logs) controls.push_back(read_control_csv(f, source.fps));
+    if (s.manual_mirror) {
+      const size_t n = controls.size();
+      for (size_t i = 0; i < n; ++i) controls.push_back(mirrored(controls[i]));
+    }
+    const MotionMatchingData data(source, mm);
+    const auto& cand = data.index->candidates();
+    const int want = [&] {
+      for (const ClipRange& r : source.ranges) {
+        if (source.gait_speed[r.start] == GaitSpeed::kIdle) return r.start;
+      }
+      return 0;
+    }();
+    int start = static_cast<int>(cand.front());
+    for (uint32_t c : cand) {
+      if (static_cast<int>(c) >= want) {
+        start = static_cast<int>(c);
+        break;
+      }
+    }
+    MotionDatabase db;
+    for (size_t i = 0; i < controls.size(); ++i) {
+      db.append(synthesize(data, controls[i], start, s.warmup_frames, fmt::format("manual_{}", i)));
+    }
+    if (s.manual_include_original) db.append(source);
+    store_normalisation(db, mm, "manual");
+    save_tadb(manual.path, db);
+  });
+
+  // --- TrajAug: the augment preset.
+  Dataset trajaug{"TrajAug", "trajaug", "", data_dir + "/trajaug.tadb", "", ""};
+  trajaug.key = chain.key({"trajaug", original.key, chain.section("augment"), chain.section("controls"),
+                           chain.section("motion_matching")});
+  chain.stage("trajaug", trajaug.key, {trajaug.path}, [&] {
+    const MotionDatabase source = load_tadb(original.path);
+    AugmentOptions ao = augment_options_from_config(config);
+    ao.threads = o.threads;
+    AugmentResult r = augment_database(source, ao);
+    store_normalisation(r.database, mm, "trajaug");
+    save_tadb(trajaug.path, r.database);
+  });
+
+  std::vector<Dataset> datasets = {original, manual, trajaug};
+  const bool want_mann = std::count(s.controllers.begin(), s.controllers.end(), "mann") > 0;
+  const bool want_lmm = std::count(s.controllers.begin(), s.controllers.end(), "lmm") > 0;
+
+  // --- Phases (for MANN).
+  PhaseOptions po = PhaseOptions::from_yaml(config.map("phases"), PhaseOptions{});
+  po.threads = o.train_threads;
+  for (Dataset& d : datasets) {
+    if (!want_mann) break;
+    d.phases_path = o.out_dir + "/phases/" + d.id + ".tadb";
+    d.phases_key = chain.key({"phases", d.key, chain.section("phases")});
+    chain.stage("phases_" + d.id, d.phases_key, {d.phases_path}, [&] {
+      MotionDatabase db = load_tadb(d.path);
+      const std::string work = o.out_dir + "/phases/" + d.id + ".pae";
+      fs::remove_all(work);
+      label_phases(db, po, work, false);
+      save_tadb(d.phases_path, db);
+    });
+  }
+
+  // --- Training, per dataset and seed.
+  auto model_dir = [&](const Dataset& d, uint64_t seed, const std::string& c) {
+    return fmt::format("{}/models/{}/seed{}/{}", o.out_dir, d.id, seed, c);
+  };
+  for (const Dataset& d : datasets) {
+    for (uint64_t seed : s.seeds) {
+      if (want_mann) {
+        const std::string dir = model_dir(d, seed, "mann");
+        chain.stage(fmt::format("mann_{}_seed{}", d.id, seed),
+                    chain.key({"mann", d.phases_key, chain.section("mann"), fmt::format("seed {}", seed)}),
+                    {dir + "/mann.bin"}, [&] {
+                      fs::remove_all(dir);
+                      fs::create_directories(dir);
+                      MannTrainOptions mo = MannTrainOptions::from_yaml(config.map("mann"), MannTrainOptions{});
+                      mo.seed = seed;
+                      mo.threads = o.train_threads;
+                      train_mann(load_tadb(d.phases_path), mo, dir, false);
+                    });
+      }
+      if (want_lmm) {
+        const std::string dir = model_dir(d, seed, "lmm");
+        chain.stage(fmt::format("lmm_{}_seed{}", d.id, seed),
+                    chain.key({"lmm", d.key, chain.section("lmm"), fmt::format("seed {}", seed)}),
+                    {dir + "/decompressor.bin", dir + "/stepper.bin", dir + "/projector.bin"}, [&] {
+                      fs::remove_all(dir);
+                      fs::create_directories(dir);
+                      LmmTrainOptions lo = LmmTrainOptions::from_yaml(config.map("lmm"), LmmTrainOptions{});
+                      lo.seed = seed;
+                      lo.threads = o.train_threads;
+                      train_lmm(load_tadb(d.path), lo, dir, {}, false);
+                    });
+      }
+    }
+  }
+
+  // --- Test sets.
+  std::vector<TestSet> sets;
+  for (const std::string& name : s.test_sets) {
+    if (name == "recorded-walk") {
+      sets.push_back(recorded_test_set(name, s.recorded_walk, rco));
+    } else if (name == "recorded-run") {
+      sets.push_back(recorded_test_set(name, s.recorded_run, rco));
+    } else {
+      sets.push_back(scripted_test_set(name, mm.simulation));
+    }
+    write_controls_csv(o.out_dir + "/test_sets/" + name + ".csv", sets.back().controls);
+    write_test_turns_csv(o.out_dir + "/test_sets/" + name + ".turns.csv", sets.back());
+  }
+
+  // --- Evaluation and the table.
+  Table1 t;
+  t.preset = o.config_path;
+  t.config_hash = fnv1a_hex(read_text_file(o.config_path, 1 << 24));
+  t.version = TRAJAUG_VERSION;
+  t.seeds = s.seeds;
+  t.controllers = s.controllers;
+  t.test_sets = s.test_sets;
+  const MotionDatabase source = load_tadb(original.path);
+  const Pose start = evaluation_start_pose(source);
+  CoverageOptions co;
+  co.samples = s.coverage_samples;
+  for (const Dataset& d : datasets) {
+    t.datasets.push_back(d.title);
+    const MotionDatabase db = load_tadb(d.path);
+    const CoverageResult cov = database_coverage(db, co, d.id);
+    write_coverage_paths_csv(o.out_dir + "/coverage/" + d.id + ".coverage_paths.csv", cov);
+    write_coverage_density_csv(o.out_dir + "/coverage/" + d.id + ".coverage_density.csv", cov);
+    t.dataset_info.push_back({d.title, db.num_frames, cov.std, cov.std_max_normalised, foot_skating(db).metres_per_frame_30hz});
+    spdlog::info("reproduce: {}: {} frames, coverage std {:.3f}", d.title, db.num_frames, cov.std);
+
+    for (const std::string& c : s.controllers) {
+      const std::vector<uint64_t> seeds = c == "mm" ? std::vector<uint64_t>{s.seeds.front()} : s.seeds;
+      for (uint64_t seed : seeds) {
+        // The controller and what it runs on live for this (dataset, seed).
+        std::unique_ptr<MotionMatchingData> mm_data;
+        std::unique_ptr<MannNet> mann_net;
+        std::unique_ptr<LmmNets> lmm_nets;
+        std::unique_ptr<Controller> ctl;
+        if (c == "mm") {
+          mm_data = std::make_unique<MotionMatchingData>(db, mm);
+          ctl = std::make_unique<MotionMatchingController>(*mm_data);
+        } else if (c == "mann") {
+          mann_net = std::make_unique<MannNet>(read_mann(model_dir(d, seed, "mann") + "/mann.bin"));
+          MannControllerOptions mo;
+          mo.simulation = mm.simulation;
+          ctl = std::make_unique<MannController>(*mann_net, mo);
+        } else {
+          lmm_nets = std::make_unique<LmmNets>(load_lmm_nets(model_dir(d, seed, "lmm")));
+          LmmOptions lo;
+          lo.simulation = mm.simulation;
+          lo.fps = source.fps;
+          ctl = std::make_unique<LmmController>(*lmm_nets, source.skeleton.parents, lo);
+        }
+        for (const TestSet& set : sets) {
+          Table1Run run;
+          run.dataset = d.title;
+          run.controller = c;
+          run.test_set = set.name;
+          run.seed = seed;
+          const std::string stem = fmt::format("{}/eval/{}.{}.seed{}.{}", o.out_dir, d.id, c, seed, set.name);
+          try {
+            const ControllerRecording rec = run_controller(*ctl, source.skeleton, start, set);
+            run.score = score_run(rec, source.skeleton, set);
+            run.ok = true;
+            write_path_csv(stem + ".path.csv", rec);
+            const std::string json = score_json(run.score) + "\n";
+            write_file_atomic(stem + ".json", json.data(), json.size());
+            if (s.write_bvh) {
+              const std::string bvh_dir = o.out_dir + "/eval_bvh";
+              fs::create_directories(bvh_dir);
+              export_database_bvh(recording_database(rec, source, fs::path(stem).filename().string()), bvh_dir);
+            }
+            spdlog::info("reproduce: eval {} {} seed {} {}: FS {:.4f} m/frame@30Hz, R {:.3f} s ({}/{} turns)", d.title, c,
+                         seed, set.name, run.score.foot_skating.metres_per_frame_30hz,
+                         run.score.responsiveness.mean_delay_s, run.score.responsiveness.completed,
+                         run.score.responsiveness.turns);
+          } catch (const Error& e) {
+            run.error = e.what();
+            spdlog::warn("reproduce: eval {} {} seed {} {}: {}", d.title, c, seed, set.name, e.what());
+          }
+          t.runs.push_back(std::move(run));
+        }
+      }
+    }
+  }
+  if (std::count(s.controllers.begin(), s.controllers.end(), "mm")) {
+    t.notes.push_back("Motion matching has no training: its row is the controller that synthesized Manual and TrajAug, "
+                      "searching each dataset; one run, the first seed's.");
+  }
+  t.notes.push_back(fmt::format(
+      "Manual = motion matching on the source steered by the first two thirds of {} recording(s){}{}{}.",
+      manual_inputs.size(), s.gamepad_logs.empty() ? "" : fmt::format(" and {} gamepad log(s)", s.gamepad_logs.size()),
+      s.manual_mirror ? ", each also mirrored" : "", s.manual_include_original ? ", plus the source" : ""));
+  t.notes.push_back("All controllers start from the source's first standing frame at the origin facing +Z; no IK or "
+                    "foot locking in MANN or LMM (the paper's setting). Motion matching's foot lock is on, as in "
+                    "augmentation.");
+  t.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  write_table1(o.out_dir, t);
+  spdlog::info("reproduce: wrote {}/table1.md, table1.csv, table1.json ({:.0f} s)", o.out_dir, t.wall_s);
+
+  if (o.figures && !o.figure_script.empty()) {
+    const std::string cmd = quoted(o.python) + " " + quoted(o.figure_script) + " " + quoted(o.out_dir);
+    spdlog::info("reproduce: figures: {}", cmd);
+    const int rc = std::system(cmd.c_str());
+    if (rc != 0) {
+      fail("reproduce: the figure script failed (exit status {}): {}; the table is written; rerun with --no-figures to "
+           "skip the figures",
+           rc, cmd);
+    }
+  }
+  return t;
+}
+
+}  // namespace trajaug

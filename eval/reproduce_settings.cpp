@@ -1,0 +1,102 @@
+#include <algorithm>
+#include <charconv>
+#include <filesystem>
+#include <fstream>
+
+#include "eval/reproduce.h"
+#include "eval/test_sets.h"
+#include "motion/error.h"
+#include "motion/yaml_config.h"
+
+namespace trajaug {
+
+namespace {
+
+std::string resolve(const std::string& base, const std::string& p) {
+  if (p.empty()) return p;
+  const std::filesystem::path path(p);
+  return path.is_absolute() || base.empty() ? p : (std::filesystem::path(base) / path).lexically_normal().string();
+}
+
+bool contains(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
+
+}  // namespace
+
+ReproduceSettings ReproduceSettings::from_yaml(const YamlMap& m, const std::string& base_dir) {
+  m.expect_keys({"seeds", "controllers", "test_sets", "recorded_walk", "recorded_run", "gamepad_logs", "manual_mirror",
+                 "manual_include_original", "warmup_frames", "coverage_samples", "write_bvh"});
+  ReproduceSettings s;
+  if (m.has("seeds")) {
+    s.seeds.clear();
+    for (const std::string& v : m.strings("seeds")) {
+      uint64_t seed = 0;
+      const auto r = std::from_chars(v.data(), v.data() + v.size(), seed);
+      if (r.ec != std::errc() || r.ptr != v.data() + v.size()) fail("{}: expected an unsigned integer seed, found '{}'", m.where("seeds"), v);
+      s.seeds.push_back(seed);
+    }
+  }
+  if (m.has("controllers")) s.controllers = m.strings("controllers");
+  if (m.has("test_sets")) s.test_sets = m.strings("test_sets");
+  s.recorded_walk = resolve(base_dir, m.string("recorded_walk", ""));
+  s.recorded_run = resolve(base_dir, m.string("recorded_run", ""));
+  if (m.has("gamepad_logs")) {
+    for (const std::string& p : m.strings("gamepad_logs")) s.gamepad_logs.push_back(resolve(base_dir, p));
+  }
+  s.manual_mirror = m.boolean("manual_mirror", s.manual_mirror);
+  s.manual_include_original = m.boolean("manual_include_original", s.manual_include_original);
+  s.warmup_frames = m.integer("warmup_frames", s.warmup_frames, 0, 100000);
+  s.coverage_samples = m.integer("coverage_samples", s.coverage_samples, 10, 10000000);
+  s.write_bvh = m.boolean("write_bvh", s.write_bvh);
+  try {
+    s.validate();
+  } catch (const Error& e) {
+    fail("{}: reproduce: {}", m.source(), e.what());
+  }
+  return s;
+}
+
+void ReproduceSettings::validate() const {
+  if (seeds.empty()) fail("no training seed (seeds: [1, 2, 3])");
+  if (controllers.empty()) fail("no controller; expected some of mann, lmm, mm");
+  for (const std::string& c : controllers) {
+    if (c != "mann" && c != "lmm" && c != "mm") fail("unknown controller '{}'; expected mann, lmm or mm", c);
+  }
+  if (test_sets.empty()) fail("no test set; expected some of walk, strafe, run, recorded-walk, recorded-run");
+  for (const std::string& t : test_sets) {
+    if (!contains(scripted_test_set_names(), t) && !contains(recorded_test_set_names(), t)) {
+      fail("unknown test set '{}'; expected walk, strafe, run, recorded-walk or recorded-run", t);
+    }
+  }
+  if (contains(test_sets, "recorded-walk") && recorded_walk.empty()) fail("test set recorded-walk needs recorded_walk: FILE");
+  if (contains(test_sets, "recorded-run") && recorded_run.empty()) fail("test set recorded-run needs recorded_run: FILE");
+  if (recorded_walk.empty() && recorded_run.empty() && gamepad_logs.empty()) {
+    fail("the Manual dataset has no controls: give recorded_walk, recorded_run or gamepad_logs");
+  }
+}
+
+std::string fnv1a_hex(const std::string& text) {
+  uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return fmt::format("{:016x}", h);
+}
+
+std::string file_hash_hex(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail("{}: cannot read the file to hash it", path);
+  uint64_t h = 14695981039346656037ull;
+  std::vector<char> buf(1 << 20);
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    const std::streamsize n = in.gcount();
+    for (std::streamsize i = 0; i < n; ++i) {
+      h ^= static_cast<unsigned char>(buf[i]);
+      h *= 1099511628211ull;
+    }
+  }
+  return fmt::format("{:016x}", h);
+}
+
+}  // namespace trajaug

@@ -1,0 +1,278 @@
+#include "eval/table1.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "motion/error.h"
+#include "motion/file_io.h"
+
+namespace trajaug {
+
+namespace {
+
+struct Stat {
+  int n = 0;
+  double mean = 0.0, std = 0.0;
+};
+
+Stat stat_of(const std::vector<double>& v) {
+  Stat s;
+  s.n = static_cast<int>(v.size());
+  if (v.empty()) return s;
+  for (double x : v) s.mean += x;
+  s.mean /= v.size();
+  for (double x : v) s.std += (x - s.mean) * (x - s.mean);
+  s.std = v.size() > 1 ? std::sqrt(s.std / (v.size() - 1)) : 0.0;  // sample std over seeds
+  return s;
+}
+
+struct CellStats {
+  Stat fs, r, not_completed, travelled;
+  int turns = 0, runs = 0, failed = 0;
+};
+
+CellStats cell_stats(const std::vector<const Table1Run*>& runs) {
+  std::vector<double> fs, r, nc, tr;
+  CellStats c;
+  for (const Table1Run* run : runs) {
+    ++c.runs;
+    if (!run->ok) {
+      ++c.failed;
+      continue;
+    }
+    fs.push_back(run->score.foot_skating.metres_per_frame_30hz);
+    const Responsiveness& resp = run->score.responsiveness;
+    if (resp.completed > 0) r.push_back(resp.mean_delay_s);
+    nc.push_back(resp.not_completed);
+    tr.push_back(run->score.travelled_m);
+    c.turns = resp.turns;
+  }
+  c.fs = stat_of(fs);
+  c.r = stat_of(r);
+  c.not_completed = stat_of(nc);
+  c.travelled = stat_of(tr);
+  return c;
+}
+
+std::string fmt_stat(const Stat& s, int decimals, bool several_seeds) {
+  if (s.n == 0) return "—";
+  if (!several_seeds) return fmt::format("{:.{}f}", s.mean, decimals);
+  return fmt::format("{:.{}f} ± {:.{}f}", s.mean, decimals, s.std, decimals);
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (char ch : s) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20) {
+      out += fmt::format("\\u{:04x}", c);
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+std::string json_number(double x) { return std::isfinite(x) ? fmt::format("{}", x) : "null"; }
+
+std::string csv_cell(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char ch : s) out += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+  return out + "\"";
+}
+
+}  // namespace
+
+std::vector<const Table1Run*> Table1::cell(const std::string& dataset, const std::string& controller,
+                                           const std::string& test_set) const {
+  std::vector<const Table1Run*> out;
+  for (uint64_t seed : seeds) {
+    for (const Table1Run& r : runs) {
+      if (r.dataset == dataset && r.controller == controller && r.test_set == test_set && r.seed == seed) out.push_back(&r);
+    }
+  }
+  return out;
+}
+
+bool Table1::complete() const {
+  for (const auto& d : datasets) {
+    for (const auto& c : controllers) {
+      for (const auto& s : test_sets) {
+        const auto runs_of = cell(d, c, s);
+        if (runs_of.empty()) return false;
+        for (const Table1Run* r : runs_of) {
+          if (!r->ok || r->score.responsiveness.completed == 0) return false;
+          if (!std::isfinite(r->score.foot_skating.metres_per_frame_30hz) || !std::isfinite(r->score.responsiveness.mean_delay_s)) return false;
+        }
+      }
+    }
+  }
+  return !datasets.empty() && !controllers.empty() && !test_sets.empty();
+}
+
+std::string controller_title(const std::string& c) {
+  if (c == "mann") return "Phase-based controller (MANN)";
+  if (c == "lmm") return "Learned motion matching";
+  if (c == "mm") return "Motion matching";
+  return c;
+}
+
+std::string table1_markdown(const Table1& t) {
+  const bool several = t.seeds.size() > 1;
+  std::ostringstream o;
+  o << "# Table 1\n\n";
+  o << fmt::format("Config `{}` (hash `{}`), trajaug {}, seeds {}, wall time {:.0f} s.\n\n", t.preset, t.config_hash,
+                   t.version, fmt::join(t.seeds, ", "), t.wall_s);
+  o << "Foot skating (FS, Eq. 5) in **metres per frame at 30 Hz**; responsiveness (R, Eq. 6) in **seconds**, "
+       "the mean over the turns the character completed (turns never completed are listed below). Lower is better.";
+  if (several) o << " Cells are mean ± std over the seeds.";
+  o << "\n\n";
+  for (const std::string& c : t.controllers) {
+    o << "## " << controller_title(c) << "\n\n| Dataset |";
+    for (const auto& s : t.test_sets) o << " FS " << s << " |";
+    for (const auto& s : t.test_sets) o << " R " << s << " |";
+    o << "\n|---|";
+    for (size_t k = 0; k < 2 * t.test_sets.size(); ++k) o << "---|";
+    o << "\n";
+    for (const std::string& d : t.datasets) {
+      o << "| " << d << " |";
+      for (const auto& s : t.test_sets) o << ' ' << fmt_stat(cell_stats(t.cell(d, c, s)).fs, 4, several) << " |";
+      for (const auto& s : t.test_sets) o << ' ' << fmt_stat(cell_stats(t.cell(d, c, s)).r, 3, several) << " |";
+      o << "\n";
+    }
+    o << "\n";
+  }
+  o << "## Turns not completed (of the set's marked turns; mean over seeds)\n\n| Controller | Dataset |";
+  for (const auto& s : t.test_sets) o << ' ' << s << " |";
+  o << "\n|---|---|";
+  for (size_t k = 0; k < t.test_sets.size(); ++k) o << "---|";
+  o << "\n";
+  for (const std::string& c : t.controllers) {
+    for (const std::string& d : t.datasets) {
+      o << "| " << c << " | " << d << " |";
+      for (const auto& s : t.test_sets) {
+        const CellStats cs = cell_stats(t.cell(d, c, s));
+        o << ' ' << (cs.not_completed.n ? fmt::format("{:g} / {}", cs.not_completed.mean, cs.turns) : "—") << " |";
+      }
+      o << "\n";
+    }
+  }
+  o << "\n## Distance travelled (m; mean over seeds): a controller that barely moves skates little\n\n| Controller | Dataset |";
+  for (const auto& s : t.test_sets) o << ' ' << s << " |";
+  o << "\n|---|---|";
+  for (size_t k = 0; k < t.test_sets.size(); ++k) o << "---|";
+  o << "\n";
+  for (const std::string& c : t.controllers) {
+    for (const std::string& d : t.datasets) {
+      o << "| " << c << " | " << d << " |";
+      for (const auto& s : t.test_sets) {
+        const CellStats cs = cell_stats(t.cell(d, c, s));
+        o << ' ' << (cs.travelled.n ? fmt::format("{:.0f}", cs.travelled.mean) : "—") << " |";
+      }
+      o << "\n";
+    }
+  }
+  o << "\n## Datasets\n\n| Dataset | frames | coverage std | coverage std (max-normalised) | FS of the data (m/frame at 30 Hz) |\n"
+       "|---|---|---|---|---|\n";
+  for (const Table1Dataset& d : t.dataset_info) {
+    o << fmt::format("| {} | {} | {:.3f} | {:.3f} | {:.4f} |\n", d.name, d.frames, d.coverage_std,
+                     d.coverage_std_max_normalised, d.foot_skating_m_per_frame_30hz);
+  }
+  bool failures = false;
+  for (const Table1Run& r : t.runs) {
+    if (r.ok) continue;
+    if (!failures) o << "\n## Runs without a score\n\n";
+    failures = true;
+    o << fmt::format("- {} / {} / {} / seed {}: {}\n", r.dataset, r.controller, r.test_set, r.seed, r.error);
+  }
+  if (!t.notes.empty()) {
+    o << "\n## Notes\n\n";
+    for (const std::string& n : t.notes) o << "- " << n << "\n";
+  }
+  return o.str();
+}
+
+std::string table1_csv(const Table1& t) {
+  std::ostringstream o;
+  o << "dataset,controller,test_set,seeds,runs_failed,foot_skating_m_per_frame_30hz_mean,foot_skating_std,"
+       "responsiveness_s_mean,responsiveness_std,turns,turns_not_completed_mean\n";
+  for (const std::string& c : t.controllers) {
+    for (const std::string& d : t.datasets) {
+      for (const std::string& s : t.test_sets) {
+        const CellStats cs = cell_stats(t.cell(d, c, s));
+        auto num = [](const Stat& st, bool sd) { return st.n ? fmt::format("{}", sd ? st.std : st.mean) : std::string(); };
+        o << csv_cell(d) << ',' << c << ',' << s << ',' << cs.runs << ',' << cs.failed << ',' << num(cs.fs, false) << ','
+          << num(cs.fs, true) << ',' << num(cs.r, false) << ',' << num(cs.r, true) << ',' << cs.turns << ','
+          << num(cs.not_completed, false) << '\n';
+      }
+    }
+  }
+  return o.str();
+}
+
+std::string table1_json(const Table1& t) {
+  std::ostringstream o;
+  auto list = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_string(v[i]);
+    return "[" + s + "]";
+  };
+  o << "{\n  \"format\": \"trajaug-table1\", \"format_version\": 1,\n";
+  o << "  \"preset\": " << json_string(t.preset) << ", \"config_hash\": " << json_string(t.config_hash)
+    << ", \"version\": " << json_string(t.version) << ",\n";
+  o << "  \"seeds\": [" << fmt::format("{}", fmt::join(t.seeds, ", ")) << "], \"wall_s\": " << json_number(t.wall_s) << ",\n";
+  o << "  \"units\": {\"foot_skating\": \"metres per frame at 30 Hz (Eq. 5)\", \"responsiveness\": \"seconds (Eq. 6)\"},\n";
+  o << "  \"datasets\": " << list(t.datasets) << ", \"controllers\": " << list(t.controllers)
+    << ", \"test_sets\": " << list(t.test_sets) << ",\n  \"dataset_info\": [";
+  for (size_t i = 0; i < t.dataset_info.size(); ++i) {
+    const Table1Dataset& d = t.dataset_info[i];
+    o << (i ? ", " : "") << "{\"name\": " << json_string(d.name) << ", \"frames\": " << d.frames
+      << ", \"coverage_std\": " << json_number(d.coverage_std)
+      << ", \"coverage_std_max_normalised\": " << json_number(d.coverage_std_max_normalised)
+      << ", \"foot_skating_m_per_frame_30hz\": " << json_number(d.foot_skating_m_per_frame_30hz) << "}";
+  }
+  o << "],\n  \"cells\": [\n";
+  bool first = true;
+  for (const std::string& c : t.controllers) {
+    for (const std::string& d : t.datasets) {
+      for (const std::string& s : t.test_sets) {
+        const CellStats cs = cell_stats(t.cell(d, c, s));
+        o << (first ? "" : ",\n") << "    {\"dataset\": " << json_string(d) << ", \"controller\": " << json_string(c)
+          << ", \"test_set\": " << json_string(s) << ", \"runs\": " << cs.runs << ", \"runs_failed\": " << cs.failed
+          << ", \"foot_skating\": {\"mean\": " << (cs.fs.n ? json_number(cs.fs.mean) : "null")
+          << ", \"std\": " << (cs.fs.n ? json_number(cs.fs.std) : "null") << "}, \"responsiveness\": {\"mean\": "
+          << (cs.r.n ? json_number(cs.r.mean) : "null") << ", \"std\": " << (cs.r.n ? json_number(cs.r.std) : "null")
+          << "}, \"turns\": " << cs.turns << ", \"turns_not_completed_mean\": "
+          << (cs.not_completed.n ? json_number(cs.not_completed.mean) : "null") << "}";
+        first = false;
+      }
+    }
+  }
+  o << "\n  ],\n  \"runs\": [\n";
+  for (size_t i = 0; i < t.runs.size(); ++i) {
+    const Table1Run& r = t.runs[i];
+    o << (i ? ",\n" : "") << "    {\"dataset\": " << json_string(r.dataset) << ", \"controller\": " << json_string(r.controller)
+      << ", \"seed\": " << r.seed << ", \"ok\": " << (r.ok ? "true" : "false");
+    if (r.ok) {
+      o << ", \"score\": " << score_json(r.score);
+    } else {
+      o << ", \"test_set\": " << json_string(r.test_set) << ", \"error\": " << json_string(r.error);
+    }
+    o << "}";
+  }
+  o << "\n  ],\n  \"notes\": " << list(t.notes) << "\n}\n";
+  return o.str();
+}
+
+void write_table1(const std::string& dir, const Table1& t) {
+  const std::string md = table1_markdown(t), csv = table1_csv(t), json = table1_json(t);
+  write_file_atomic(dir + "/table1.md", md.data(), md.size());
+  write_file_atomic(dir + "/table1.csv", csv.data(), csv.size());
+  write_file_atomic(dir + "/table1.json", json.data(), json.size());
+}
+
+}  // namespace trajaug

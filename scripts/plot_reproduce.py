@@ -1,0 +1,144 @@
+#!/usr/bin/env python3
+"""The figures of `trajaug reproduce OUT`, drawn from the files it wrote.
+
+  OUT/figures/coverage.png        Figure 5: the 1 s future root paths and the
+                                  direction density of Original, Manual, TrajAug
+                                  (scripts/plot_coverage.py)
+  OUT/figures/test_sets.png       the test control sets: nominal path coloured
+                                  by gait, the marked turns as dots
+  OUT/figures/eval_SET.png        per test set, the root path every controller
+                                  took, per training dataset (first seed)
+  OUT/figures/loss_DATASET_seedS.png
+                                  the training curves of the MANN and LMM
+                                  networks (scripts/plot_training.py)
+
+usage: plot_reproduce.py OUT
+"""
+import csv
+import glob
+import os
+import subprocess
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DATASETS = [("original", "Original"), ("manual", "Manual"), ("trajaug", "TrajAug")]
+CLASS_COLUMNS = ["idle_forward", "idle_strafe", "walk_forward", "walk_strafe", "run_forward", "run_strafe"]
+GAIT_COLOURS = ["tab:blue", "tab:blue", "tab:green", "tab:green", "tab:red", "tab:red"]
+
+
+def run(cmd):
+    print("plot_reproduce:", " ".join(cmd), flush=True)
+    subprocess.run(cmd, check=True)
+
+
+def read_csv(path):
+    with open(path, encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise SystemExit(f"{path}: no rows")
+    return rows
+
+
+def coverage(out, figs):
+    args = [sys.executable, os.path.join(HERE, "plot_coverage.py")]
+    for key, label in DATASETS:
+        paths = os.path.join(out, "coverage", key + ".coverage_paths.csv")
+        density = os.path.join(out, "coverage", key + ".coverage_density.csv")
+        if not os.path.exists(paths):
+            raise SystemExit(f"{paths}: missing (run trajaug reproduce first)")
+        args += ["--dataset", label, paths, density]
+    run(args + ["--max-paths", "2000", "--out", os.path.join(figs, "coverage.png")])
+
+
+def test_sets(out, figs):
+    files = sorted(f for f in glob.glob(os.path.join(out, "test_sets", "*.csv")) if not f.endswith(".turns.csv"))
+    if not files:
+        raise SystemExit(f"{out}/test_sets: no test set CSV")
+    fig, axes = plt.subplots(1, len(files), figsize=(5 * len(files), 5), squeeze=False)
+    for ax, path in zip(axes[0], files):
+        rows = read_csv(path)
+        x = np.array([float(r["path_x"]) for r in rows])
+        z = np.array([float(r["path_z"]) for r in rows])
+        cls = np.array([max(range(6), key=lambda k: float(r[CLASS_COLUMNS[k]])) for r in rows])
+        for k in range(6):
+            m = cls == k
+            if m.any():
+                ax.scatter(-x[m], z[m], s=1, c=GAIT_COLOURS[k], label=CLASS_COLUMNS[k])
+        turns = path[:-4] + ".turns.csv"
+        if os.path.exists(turns):
+            with open(turns, encoding="utf-8") as f:
+                for t in csv.DictReader(f):
+                    i = (int(t["start"]) + int(t["end"])) // 2
+                    ax.plot(-x[i], z[i], "ko", ms=4)
+        ax.set_title(os.path.basename(path)[:-4] + f" ({len(rows) / 60:.0f} s)")
+        ax.set_aspect("equal")
+        ax.legend(markerscale=6, fontsize=7, loc="best")
+    fig.suptitle("Test control sets: nominal path by gait (blue idle, green walk, red run); dots: marked turns")
+    fig.tight_layout()
+    fig.savefig(os.path.join(figs, "test_sets.png"), dpi=110)
+    plt.close(fig)
+
+
+def eval_paths(out, figs):
+    files = glob.glob(os.path.join(out, "eval", "*.path.csv"))
+    if not files:
+        raise SystemExit(f"{out}/eval: no evaluated paths")
+    # NAME = dataset.controller.seedS.set.path.csv
+    runs = {}
+    for f in files:
+        parts = os.path.basename(f).split(".")
+        dataset, controller, seed, test_set = parts[0], parts[1], parts[2], ".".join(parts[3:-2])
+        runs.setdefault(test_set, {}).setdefault(controller, {}).setdefault(dataset, {})[seed] = f
+    for test_set, by_controller in sorted(runs.items()):
+        nominal = os.path.join(out, "test_sets", test_set + ".csv")
+        controllers = sorted(by_controller)
+        fig, axes = plt.subplots(1, len(controllers), figsize=(6 * len(controllers), 6), squeeze=False)
+        for ax, c in zip(axes[0], controllers):
+            if os.path.exists(nominal):
+                rows = read_csv(nominal)
+                ax.plot([-float(r["path_x"]) for r in rows], [float(r["path_z"]) for r in rows], "k--", lw=0.8,
+                        label="stick x speed (nominal)")
+            for key, label in DATASETS:
+                seeds = by_controller[c].get(key)
+                if not seeds:
+                    continue
+                rows = read_csv(seeds[sorted(seeds)[0]])
+                ax.plot([-float(r["x"]) for r in rows], [float(r["z"]) for r in rows], lw=1.2, label=label)
+            ax.set_title(f"{c} on '{test_set}'")
+            ax.set_aspect("equal")
+            ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(os.path.join(figs, f"eval_{test_set}.png"), dpi=110)
+        plt.close(fig)
+
+
+def losses(out, figs):
+    for key, _ in DATASETS:
+        for seed_dir in sorted(glob.glob(os.path.join(out, "models", key, "seed*"))):
+            logs = sorted(glob.glob(os.path.join(seed_dir, "*", "*_loss.csv")))
+            if logs:
+                name = f"loss_{key}_{os.path.basename(seed_dir)}.png"
+                run([sys.executable, os.path.join(HERE, "plot_training.py")] + logs + ["--out", os.path.join(figs, name)])
+
+
+def main():
+    if len(sys.argv) != 2:
+        raise SystemExit(__doc__)
+    out = sys.argv[1]
+    figs = os.path.join(out, "figures")
+    os.makedirs(figs, exist_ok=True)
+    coverage(out, figs)
+    test_sets(out, figs)
+    eval_paths(out, figs)
+    losses(out, figs)
+    print(f"plot_reproduce: figures in {figs}")
+
+
+if __name__ == "__main__":
+    main()
