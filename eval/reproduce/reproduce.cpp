@@ -121,7 +121,7 @@ ControlTrajectory mirrored(const ControlTrajectory& c) {
 
 std::string join_hashes(const std::vector<std::string>& files) {
   std::string out;
-  for (const std::string& f : files) out += f + " " + file_hash_hex(f) + "\n";
+  for (const std::string& f : files) out += file_hash_hex(f) + "\n";  // content only: a moved file is the same input
   return out;
 }
 

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 namespace {
@@ -387,6 +389,99 @@ TEST(CliPipeline, PhasesAndMannWithTheTinyPreset) {
 #else
   EXPECT_EQ(p.code, 1);
   EXPECT_NE(p.output.find("no LibTorch"), std::string::npos) << p.output;
+#endif
+}
+
+}  // namespace
+
+namespace {
+
+// `controls --test-set` writes a set and its marked turns; recorded sets need
+// their recording; `eval` scores motion matching on a set.
+TEST(CliPipeline, TestSetsAndEvalOfMotionMatching) {
+  const std::string dir = temp_dir("eval");
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
+  const CliRun c = run("controls --test-set strafe --out " + dir + "/strafe.csv");
+  ASSERT_EQ(c.code, 0) << c.output;
+  EXPECT_EQ(read_all(dir + "/strafe.csv.turns.csv").rfind("turn,start,end,label\n0,", 0), 0u);
+  const CliRun no = run("controls --test-set recorded-walk --out " + dir + "/rw.csv");
+  EXPECT_EQ(no.code, 1);
+  EXPECT_NE(no.output.find("--recorded"), std::string::npos) << no.output;
+  const std::string rec = std::string(TRAJAUG_SOURCE_DIR) + "/data/holden-lmm/simulation_walk.bin";
+  EXPECT_EQ(run("controls --test-set recorded-walk --recorded " + rec + " --out " + dir + "/rw.csv").code, 0);
+  EXPECT_EQ(run("controls --test-set jog --out " + dir + "/j.csv").code, 1);
+  ASSERT_EQ(run("--config " + cfg + " synth-capture --out " + dir + "/cap").code, 0);
+  ASSERT_EQ(run("--config " + cfg + " import " + dir + "/cap --profile lafan1 --out " + dir + "/src.tadb").code, 0);
+  const CliRun e = run("--config " + cfg + " eval --controller mm --model " + dir + "/src.tadb --test-set run --json " +
+                       dir + "/run.json --path-csv " + dir + "/run.path.csv --bvh " + dir + "/bvh");
+  ASSERT_EQ(e.code, 0) << e.output;
+  EXPECT_NE(e.output.find("foot skating (Eq. 5)"), std::string::npos) << e.output;
+  EXPECT_NE(read_all(dir + "/run.json").find("\"turns_completed\": "), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/bvh/mm_run_r0.bvh"));
+  // A learned controller needs the database of its skeleton.
+  const CliRun m = run("eval --controller lmm --model " + dir + " --test-set walk");
+  EXPECT_EQ(m.code, 1);
+  EXPECT_NE(m.output.find("--db"), std::string::npos) << m.output;
+}
+
+// The tiny preset runs the whole chain: every cell of Table 1 is finite; a
+// rerun finds every stage current, and a change to the MANN section redoes the
+// MANN training only.
+TEST(CliPipeline, ReproduceWithTheTinyPreset) {
+  const std::string dir = temp_dir("reproduce");
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
+  const CliRun r = run("--config " + cfg + " reproduce --out " + dir + "/out --no-figures");
+#ifdef TRAJAUG_HAVE_TORCH
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("some cells have no score"), std::string::npos) << r.output;
+  for (const char* f : {"table1.md", "table1.csv", "table1.json", "datasets/manual.tadb", "datasets/trajaug.tadb",
+                        "phases/trajaug.tadb", "models/trajaug/seed1/mann/mann.bin", "models/manual/seed1/lmm/stepper.bin",
+                        "coverage/manual.coverage_density.csv", "test_sets/walk.turns.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir + "/out/" + f)) << f;
+  }
+  // Every cell of the CSV has a finite foot skating and responsiveness mean.
+  std::ifstream csv(dir + "/out/table1.csv");
+  std::string line;
+  std::getline(csv, line);
+  int cells = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> cols;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
+    ASSERT_GE(cols.size(), 9u) << line;
+    EXPECT_EQ(cols[4], "0") << "failed runs: " << line;
+    EXPECT_TRUE(std::isfinite(std::stod(cols[5]))) << line;
+    EXPECT_TRUE(std::isfinite(std::stod(cols[7]))) << line;
+    ++cells;
+  }
+  EXPECT_EQ(cells, 3 * 3 * 3);  // mann, lmm, mm x Original, Manual, TrajAug x walk, strafe, run
+  const std::string md = read_all(dir + "/out/table1.md");
+  EXPECT_NE(md.find("| Original |"), std::string::npos);
+  EXPECT_NE(md.find("| TrajAug |"), std::string::npos);
+  EXPECT_EQ(md.find("—"), std::string::npos) << md;  // no empty cell
+  // Rerun: everything is current.
+  const CliRun again = run("--config " + cfg + " reproduce --out " + dir + "/out --no-figures");
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_NE(again.output.find("lmm_trajaug_seed1 is current"), std::string::npos) << again.output;
+  EXPECT_EQ(again.output.find(" done in "), std::string::npos) << again.output;
+  // A changed MANN section: MANN retrains, the data, phases and LMM are current.
+  std::string text = read_all(cfg);
+  const std::string from = "  iterations: 300\n  restart_epochs: 6\n";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), "  iterations: 200\n  restart_epochs: 6\n");
+  const std::string data = std::string(TRAJAUG_SOURCE_DIR) + "/data/";
+  for (size_t p; (p = text.find("../data/")) != std::string::npos;) text.replace(p, 8, data);
+  std::ofstream(dir + "/changed.yaml") << text;
+  const CliRun changed = run("--config " + dir + "/changed.yaml reproduce --out " + dir + "/out --no-figures");
+  ASSERT_EQ(changed.code, 0) << changed.output;
+  EXPECT_NE(changed.output.find("mann_original_seed1 done in"), std::string::npos) << changed.output;
+  EXPECT_NE(changed.output.find("phases_trajaug is current"), std::string::npos) << changed.output;
+  EXPECT_NE(changed.output.find("lmm_original_seed1 is current"), std::string::npos) << changed.output;
+  EXPECT_EQ(changed.output.find("trajaug done in"), std::string::npos) << changed.output;
+  EXPECT_EQ(run("--config " + cfg + " reproduce --out " + dir + "/out --seeds 1,x").code, 1);
+#else
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("no LibTorch"), std::string::npos) << r.output;
 #endif
 }
 

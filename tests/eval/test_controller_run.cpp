@@ -1,0 +1,200 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <unistd.h>
+
+#include "eval/controller_run.h"
+#include "eval/reproduce.h"
+#include "eval/table1.h"
+#include "motion/bvh.h"
+#include "motion/database_export.h"
+#include "motion/error.h"
+#include "motion/synth/synth_capture.h"
+#include "motion/yaml_config.h"
+
+namespace trajaug {
+namespace {
+
+// A root and a toe 0.9 m below it with a 3 cm contact threshold.
+Skeleton toe_skeleton() {
+  Skeleton s;
+  s.names = {"Root", "Toe"};
+  s.parents = {-1, 0};
+  s.offsets = {Vec3::Zero(), Vec3(0.0f, -0.9f, 0.0f)};
+  s.roles.contacts = {{1, 0.03f, true}};
+  return s;
+}
+
+// Travels at `speed` along the stick's heading of `delay` frames ago, with the
+// toe always on the ground: it skates at exactly `speed` and answers each turn
+// `delay` frames late.
+class SlidingFollower : public Controller {
+ public:
+  SlidingFollower(int delay, float speed) : delay_(delay), speed_(speed) {}
+  void reset(const Pose& pose) override {
+    out_ = pose;
+    headings_.clear();
+    heading_ = 0.0;
+  }
+  const Pose& step(const ControlInput& in) override {
+    if (in.stick.norm() > 0.2f) heading_ = std::atan2(in.stick.x(), in.stick.z());
+    headings_.push_back(heading_);
+    const double h = headings_[std::max<int>(0, static_cast<int>(headings_.size()) - 1 - delay_)];
+    out_.positions[0] += Vec3(static_cast<float>(std::sin(h)), 0.0f, static_cast<float>(std::cos(h))) * (speed_ / 60.0f);
+    if (nan_at_ >= 0 && static_cast<int>(headings_.size()) == nan_at_ + 1) out_.positions[1].x() = std::nanf("");
+    return out_;
+  }
+  float fps() const override { return fps_; }
+  int nan_at_ = -1;
+  float fps_ = 60.0f;
+
+ private:
+  int delay_;
+  float speed_;
+  double heading_ = 0.0;
+  std::vector<double> headings_;
+  Pose out_;
+};
+
+Pose toe_pose() {
+  Pose p;
+  p.positions = {Vec3(0.0f, 0.92f, 0.0f), Vec3(0.0f, -0.9f, 0.0f)};
+  p.rotations = {Quat::Identity(), Quat::Identity()};
+  p.velocities = p.angular_velocities = {Vec3::Zero(), Vec3::Zero()};
+  p.contacts = {1};
+  return p;
+}
+
+TEST(ControllerRun, ScoresASlidingDelayedFollowerWithItsKnownAnswers) {
+  const Skeleton s = toe_skeleton();
+  const TestSet set = scripted_test_set("walk");
+  SlidingFollower c(18, 1.5f);
+  const ControllerRecording rec = run_controller(c, s, toe_pose(), set);
+  ASSERT_EQ(rec.frames, set.controls.num_frames());
+  EXPECT_TRUE(rec.world_positions[1].isApprox(Vec3(0.0f, 0.02f, 0.0f) + rec.root(0) - Vec3(0.0f, 0.92f, 0.0f), 1e-5f));
+  const ControllerScore score = score_run(rec, s, set);
+  // Eq. (5): the toe is always planted and moves at 1.5 m/s (a little less at
+  // the turns' corners, where the central difference cuts them).
+  EXPECT_NEAR(score.foot_skating.metres_per_second, 1.5, 0.01);
+  EXPECT_NEAR(score.foot_skating.metres_per_frame_30hz, 0.05, 0.0004);
+  // Eq. (6): 18 frames = 0.3 s late at every turn.
+  EXPECT_EQ(score.responsiveness.completed, score.responsiveness.turns);
+  EXPECT_NEAR(score.responsiveness.mean_delay_s, 0.3, 1.5 / 60.0);
+  EXPECT_NEAR(score.travelled_m, 1.5 * set.controls.num_frames() / 60.0, 0.05);
+  EXPECT_NE(score_json(score).find("\"responsiveness_s\": "), std::string::npos);
+}
+
+TEST(ControllerRun, RefusesADivergingControllerOrAnotherRate) {
+  const Skeleton s = toe_skeleton();
+  const TestSet set = scripted_test_set("run");
+  SlidingFollower nan(0, 1.0f);
+  nan.nan_at_ = 100;
+  try {
+    run_controller(nan, s, toe_pose(), set);
+    FAIL() << "a non-finite pose was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 100"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("Toe"), std::string::npos) << e.what();
+  }
+  SlidingFollower slow(0, 1.0f);
+  slow.fps_ = 30.0f;
+  EXPECT_THROW(run_controller(slow, s, toe_pose(), set), Error);
+}
+
+TEST(ControllerRun, StartPoseAndBvhOfARun) {
+  SynthOptions so;
+  so.minutes = 0.3;
+  ImportOptions io;
+  const MotionDatabase db = capture_database(generate_capture(so), io);
+  const Pose start = evaluation_start_pose(db);
+  EXPECT_EQ(start.num_bones(), db.num_bones);
+  EXPECT_TRUE(start.positions[0].isZero());
+  EXPECT_TRUE(start.rotations[0].isApprox(Quat::Identity()));
+  // A run of a still controller becomes a one-range database that exports.
+  class Still : public Controller {
+   public:
+    void reset(const Pose& p) override { p_ = p; }
+    const Pose& step(const ControlInput&) override { return p_; }
+    float fps() const override { return 60.0f; }
+    Pose p_;
+  } still;
+  const TestSet set = scripted_test_set("walk");
+  const ControllerRecording rec = run_controller(still, db.skeleton, start, set);
+  const MotionDatabase out = recording_database(rec, db, "still_walk");
+  EXPECT_EQ(out.num_frames, set.controls.num_frames());
+  const std::string dir = (std::filesystem::temp_directory_path() / ("trajaug_eval_bvh_" + std::to_string(::getpid()))).string();
+  const auto files = export_database_bvh(out, dir);
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(read_bvh(files[0]).num_frames, set.controls.num_frames());
+  std::filesystem::remove_all(dir);
+}
+
+// --- Table 1.
+
+Table1Run scored(const std::string& d, const std::string& c, const std::string& s, uint64_t seed, double fs, double r) {
+  Table1Run run;
+  run.dataset = d;
+  run.controller = c;
+  run.test_set = s;
+  run.seed = seed;
+  run.ok = true;
+  run.score.test_set = s;
+  run.score.foot_skating.metres_per_frame_30hz = fs;
+  run.score.responsiveness.mean_delay_s = r;
+  run.score.responsiveness.turns = 4;
+  run.score.responsiveness.completed = 3;
+  run.score.responsiveness.not_completed = 1;
+  return run;
+}
+
+TEST(Table1, MeanAndStdOverSeedsInEveryFormat) {
+  Table1 t;
+  t.preset = "configs/x.yaml";
+  t.config_hash = fnv1a_hex("x");
+  t.version = "test";
+  t.seeds = {1, 2};
+  t.datasets = {"Original", "TrajAug"};
+  t.controllers = {"mann"};
+  t.test_sets = {"walk"};
+  t.runs = {scored("Original", "mann", "walk", 1, 0.010, 0.50), scored("Original", "mann", "walk", 2, 0.012, 0.70),
+            scored("TrajAug", "mann", "walk", 1, 0.008, 0.40), scored("TrajAug", "mann", "walk", 2, 0.008, 0.40)};
+  EXPECT_TRUE(t.complete());
+  const std::string md = table1_markdown(t);
+  EXPECT_NE(md.find("metres per frame at 30 Hz"), std::string::npos);
+  EXPECT_NE(md.find("| Original | 0.0110 ± 0.0014 | 0.600 ± 0.141 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| TrajAug | 0.0080 ± 0.0000 | 0.400 ± 0.000 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("1 / 4"), std::string::npos) << md;
+  const std::string csv = table1_csv(t);
+  EXPECT_NE(csv.find("Original,mann,walk,2,0,0.011,"), std::string::npos) << csv;
+  const std::string json = table1_json(t);
+  EXPECT_NE(json.find("\"format_version\": 1"), std::string::npos);
+  EXPECT_NE(json.find("\"seeds\": [1, 2]"), std::string::npos);
+  // A failed run leaves its cell short, is listed, and the table is incomplete.
+  t.runs[3].ok = false;
+  t.runs[3].error = "eval 'walk': frame 9: bone 3 (\"Hips\") is not finite";
+  EXPECT_FALSE(t.complete());
+  EXPECT_NE(table1_markdown(t).find("Runs without a score"), std::string::npos);
+  EXPECT_NE(table1_json(t).find("(\\\"Hips\\\")"), std::string::npos) << table1_json(t);
+  // A cell with no completed turn has no responsiveness: incomplete too.
+  t.runs[3] = scored("TrajAug", "mann", "walk", 2, 0.008, 0.0);
+  t.runs[3].score.responsiveness.completed = 0;
+  EXPECT_FALSE(t.complete());
+}
+
+TEST(ReproduceSettings, ValidatesAndResolvesPathsAgainstTheConfig) {
+  const YamlMap ok = YamlMap::load_string("recorded_walk: ../data/w.bin\nseeds: [3, 4]\ncontrollers: [lmm]\n", "t.yaml");
+  const ReproduceSettings s = ReproduceSettings::from_yaml(ok, "/x/configs");
+  EXPECT_EQ(s.recorded_walk, "/x/data/w.bin");
+  EXPECT_EQ(s.seeds, (std::vector<uint64_t>{3, 4}));
+  for (const char* bad : {"recorded_walk: a.bin\ncontrollers: [pfnn]\n", "recorded_walk: a.bin\ntest_sets: [jog]\n",
+                          "test_sets: [recorded-run]\nrecorded_walk: a.bin\n", "seeds: [one]\nrecorded_walk: a.bin\n",
+                          "controllers: [mann]\n", "recorded_walk: a.bin\nsped: 3\n"}) {
+    EXPECT_THROW(ReproduceSettings::from_yaml(YamlMap::load_string(bad, "t.yaml"), "/x"), Error) << bad;
+  }
+  EXPECT_EQ(fnv1a_hex(""), "cbf29ce484222325");  // FNV-1a 64 offset basis
+  EXPECT_EQ(fnv1a_hex("a"), "af63dc4c8601ec8c");
+}
+
+}  // namespace
+}  // namespace trajaug
