@@ -223,7 +223,7 @@ int run_cli(int argc, char** argv) {
   ctl->add_option("--plot-data", ctl_plots, "also write PREFIX.csv, PREFIX.segments.csv, PREFIX.path.csv for scripts/plot_controls.py");
   std::string ctl_test_set, ctl_recorded;
   ctl->add_option("--test-set", ctl_test_set, "write this test set instead (walk, strafe, run, recorded-walk, recorded-run); "
-                  "its marked turns go to OUT.turns.csv");
+                  "its marked turns go beside it (NAME.csv -> NAME.turns.csv)");
   ctl->add_option("--recorded", ctl_recorded, "with --test-set recorded-*: the simulation_*.bin it is cut from")
       ->check(CLI::ExistingFile);
 
@@ -370,9 +370,12 @@ int run_cli(int argc, char** argv) {
       ensure_parent_dir(ctl_out);
       const TestSet set = make_test_set(config, ctl_test_set, ctl_recorded);
       write_controls_csv(ctl_out, set.controls);
-      write_test_turns_csv(ctl_out + ".turns.csv", set);
+      const std::string stem = ctl_out.size() > 4 && ctl_out.compare(ctl_out.size() - 4, 4, ".csv") == 0
+                                   ? ctl_out.substr(0, ctl_out.size() - 4)
+                                   : ctl_out;
+      write_test_turns_csv(stem + ".turns.csv", set);
       spdlog::info("controls: wrote test set '{}' to {} ({} frames, {} marked turns in {}.turns.csv)", set.name, ctl_out,
-                   set.controls.num_frames(), set.turns.size(), ctl_out);
+                   set.controls.num_frames(), set.turns.size(), stem);
     } else if (*ev) {
       run_eval_command(config, ev_controller, ev_model, ev_db, ev_set, ev_recorded, ev_bvh, ev_json, ev_path);
     } else if (*rep) {

@@ -61,3 +61,13 @@ mann:
   restart_mult: 2.0
   foot_skating_weight: 0.1
   bone_length_weight: 0.001
+reproduce:
+  # trajaug --config configs/paper.yaml reproduce --source-bvh LAFAN1_DIR --profile lafan1 --out DIR
+  # The paper's sizes (epochs, not an iteration budget) and its two test sets
+  # plus the forward-running one and the held-out recordings.
+  seeds: [1]
+  controllers: [mann, lmm]
+  test_sets: [walk, strafe, run, recorded-walk, recorded-run]
+  recorded_walk: ../data/holden-lmm/simulation_walk.bin
+  recorded_run: ../data/holden-lmm/simulation_run.bin
+  manual_mirror: true

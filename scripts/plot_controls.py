@@ -13,9 +13,11 @@ PREFIX.figure3.png (the trajectory's path coloured by gait: idle blue, walk
 green, run red).
 
 Usage: scripts/plot_controls.py PREFIX [--segments N] [--seconds S] [--frames F]
+       scripts/plot_controls.py --test-set NAME.csv     (a test set and its NAME.turns.csv -> NAME.png)
 """
 
 import argparse
+import os
 import sys
 
 import matplotlib
@@ -156,14 +158,49 @@ def draw_gait_path(ax, controls, frames):
     ax.legend(loc="best", fontsize=8)
 
 
+def plot_test_set(path, fps):
+    """A test set (`trajaug controls --test-set NAME --out NAME.csv`): its
+    nominal path by gait and its stick signal, the marked turns (NAME.turns.csv)
+    shaded; writes NAME.png."""
+    controls = read_csv(path)
+    stem = path[:-4] if path.endswith(".csv") else path
+    turns = []
+    try:
+        with open(stem + ".turns.csv", encoding="utf-8") as f:
+            f.readline()
+            for line in f:
+                cells = line.rstrip("\n").split(",", 3)
+                turns.append((int(cells[1]), int(cells[2]), cells[3]))
+    except OSError:
+        pass
+    fig, axes = plt.subplots(1, 2, figsize=(17, 7), gridspec_kw={"width_ratios": [1, 1.6]})
+    draw_gait_path(axes[0], controls, len(controls["frame"]))
+    for a, b, _ in turns:
+        i = (a + b) // 2
+        axes[0].plot(controls["path_x"][i], controls["path_z"][i], "kx", ms=7)
+    axes[0].set_title(f"{os.path.basename(stem)}: nominal path by gait; x = marked turns ({len(turns)})")
+    draw_stick(axes[1], controls, fps, len(controls["frame"]) / fps)
+    for a, b, _ in turns:
+        axes[1].axvspan(a / fps, b / fps, color="k", alpha=0.25, lw=0)
+    axes[1].set_title("stick signal; grey bands: marked turns")
+    fig.tight_layout()
+    fig.savefig(stem + ".png", dpi=110)
+    plt.close(fig)
+    print(f"wrote {stem}.png")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("prefix")
+    ap.add_argument("prefix", help="PREFIX of --plot-data files, or a test set NAME.csv with --test-set")
+    ap.add_argument("--test-set", action="store_true", help="PREFIX is a test set CSV (trajaug controls --test-set)")
     ap.add_argument("--segments", type=int, default=12, help="segments drawn in (a)")
     ap.add_argument("--seconds", type=float, default=120.0, help="time span of (c) and of the path in (b)")
     ap.add_argument("--frames", type=int, default=7200, help="frames drawn in Figure 3")
     ap.add_argument("--fps", type=float, default=60.0)
     args = ap.parse_args()
+    if args.test_set:
+        plot_test_set(args.prefix, args.fps)
+        return
 
     controls = read_csv(args.prefix + ".csv")
     segments = read_csv(args.prefix + ".segments.csv")

@@ -403,7 +403,7 @@ TEST(CliPipeline, TestSetsAndEvalOfMotionMatching) {
   const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
   const CliRun c = run("controls --test-set strafe --out " + dir + "/strafe.csv");
   ASSERT_EQ(c.code, 0) << c.output;
-  EXPECT_EQ(read_all(dir + "/strafe.csv.turns.csv").rfind("turn,start,end,label\n0,", 0), 0u);
+  EXPECT_EQ(read_all(dir + "/strafe.turns.csv").rfind("turn,start,end,label\n0,", 0), 0u);
   const CliRun no = run("controls --test-set recorded-walk --out " + dir + "/rw.csv");
   EXPECT_EQ(no.code, 1);
   EXPECT_NE(no.output.find("--recorded"), std::string::npos) << no.output;

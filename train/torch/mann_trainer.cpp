@@ -126,8 +126,9 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
     const Tensor bl = (len - bone_len).abs().mean();
     return torch::stack({(yp - yt).abs().mean(), fs_w * fs, bl_w * bl});
   };
-  spdlog::info("mann: {} pairs, X {} G {} Y {}, {} experts, {} epochs of {} batches", data.size(), l.x_size(),
-               l.g_size(), l.y_size(), o.experts, o.epochs, per_epoch);
+  spdlog::info("mann: {} pairs, X {} G {} Y {}, {} experts, {} iterations ({:.1f} epochs of {} batches)", data.size(),
+               l.x_size(), l.g_size(), l.y_size(), o.experts, spec.iterations,
+               static_cast<double>(spec.iterations) / per_epoch, per_epoch);
   const TrainLoopResult r = run_train_loop(spec, out_dir, resume);
   mann->eval();
   mann->export_weights(net);

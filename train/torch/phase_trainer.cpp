@@ -121,8 +121,8 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
     return torch::stack({(out.reconstruction - x).square().mean()});
   };
   spdlog::info("phases: {} frames, {} channels of joint velocity, window {} samples every {} frames ({:.2f} s), {} phase "
-               "channels, {} epochs",
-               db.num_frames, D, T, stride, T * po.sample_dt, o.channels, o.epochs);
+               "channels, {} iterations of batch {}",
+               db.num_frames, D, T, stride, T * po.sample_dt, o.channels, spec.iterations, o.batch_size);
   const TrainLoopResult r = run_train_loop(spec, work_dir, resume);
 
   // Label every frame from its centred window.
