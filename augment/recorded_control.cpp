@@ -219,6 +219,17 @@ void write_recorded_simulation(const std::string& path, const RecordedSimulation
   write_file_atomic(path, w.bytes().data(), w.bytes().size());
 }
 
+RecordedControlOptions RecordedControlOptions::for_simulation(const SimulationOptions& sim) {
+  RecordedControlOptions o;
+  o.walk_forward_mps = sim.walk_forward_mps;
+  o.walk_side_mps = sim.walk_side_mps;
+  o.walk_backward_mps = sim.walk_back_mps;
+  o.run_forward_mps = sim.run_forward_mps;
+  o.run_side_mps = sim.run_side_mps;
+  o.run_backward_mps = sim.run_back_mps;
+  return o;
+}
+
 void RecordedControlOptions::validate() const {
   auto positive = [](float v, const char* name) {
     if (!(v > 0.0f) || !std::isfinite(v)) fail("recorded control option {}: expected a positive number, found {}", name, v);

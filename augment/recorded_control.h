@@ -28,6 +28,7 @@
 #include <utility>
 #include <vector>
 
+#include "augment/character_sim.h"
 #include "augment/control_input.h"
 #include "motion/math.h"
 
@@ -109,6 +110,9 @@ struct RecordedControlOptions {
 
   // Throws Error naming the first option out of range.
   void validate() const;
+  // The defaults with the gait speeds of a character simulation, so the
+  // derived stick asks that simulation for the recorded speeds.
+  static RecordedControlOptions for_simulation(const SimulationOptions& sim);
 };
 
 // Recorded simulation -> control trajectory at the recording's rate.

@@ -20,9 +20,6 @@
 #include "eval/coverage.h"
 #include "eval/reproduce.h"
 #include "eval/test_sets.h"
-#include "models/lmm_controller.h"
-#include "models/mann.h"
-#include "models/mann_controller.h"
 #include "cli/version.h"
 #include "motion/bvh.h"
 #include "motion/database_builder.h"
@@ -103,15 +100,7 @@ TestSet make_test_set(const YamlMap& config, const std::string& name, const std:
   const auto& rec = recorded_test_set_names();
   if (std::find(rec.begin(), rec.end(), name) != rec.end()) {
     if (recorded.empty()) fail("test set '{}': give --recorded simulation_*.bin (the recording it is cut from)", name);
-    const SimulationOptions sim = config_simulation(config);
-    RecordedControlOptions ro;
-    ro.walk_forward_mps = sim.walk_forward_mps;
-    ro.walk_side_mps = sim.walk_side_mps;
-    ro.walk_backward_mps = sim.walk_back_mps;
-    ro.run_forward_mps = sim.run_forward_mps;
-    ro.run_side_mps = sim.run_side_mps;
-    ro.run_backward_mps = sim.run_back_mps;
-    return recorded_test_set(name, recorded, ro);
+    return recorded_test_set(name, recorded, RecordedControlOptions::for_simulation(config_simulation(config)));
   }
   return scripted_test_set(name, config_simulation(config));
 }
@@ -125,28 +114,9 @@ void run_eval_command(const YamlMap& config, const std::string& controller, cons
   const MotionDatabase db = load_tadb(skel_path);
   const MotionMatchingOptions mm = MotionMatchingOptions::from_yaml(config.map("motion_matching"), {});
   const TestSet set = make_test_set(config, set_name, recorded);
-  std::unique_ptr<MotionDatabase> search_db;
-  std::unique_ptr<MotionMatchingData> data;
-  std::unique_ptr<MannNet> mann;
-  std::unique_ptr<LmmNets> lmm;
-  std::unique_ptr<Controller> ctl;
-  if (controller == "mm") {
-    search_db = std::make_unique<MotionDatabase>(model == skel_path ? db : load_tadb(model));
-    data = std::make_unique<MotionMatchingData>(*search_db, mm);
-    ctl = std::make_unique<MotionMatchingController>(*data);
-  } else if (controller == "mann") {
-    mann = std::make_unique<MannNet>(read_mann(model + "/mann.bin"));
-    MannControllerOptions o;
-    o.simulation = mm.simulation;
-    ctl = std::make_unique<MannController>(*mann, o);
-  } else {
-    lmm = std::make_unique<LmmNets>(load_lmm_nets(model));
-    LmmOptions o;
-    o.simulation = mm.simulation;
-    o.fps = db.fps;
-    ctl = std::make_unique<LmmController>(*lmm, db.skeleton.parents, o);
-  }
-  const ControllerRecording rec = run_controller(*ctl, db.skeleton, evaluation_start_pose(db), set);
+  const MotionDatabase search_db = controller == "mm" && model != skel_path ? load_tadb(model) : MotionDatabase{};
+  EvalController ctl(controller, model, db, controller == "mm" && model != skel_path ? search_db : db, mm);
+  const ControllerRecording rec = run_controller(ctl.get(), db.skeleton, evaluation_start_pose(db), set);
   const ControllerScore score = score_run(rec, db.skeleton, set);
   std::cout << fmt::format("{} on '{}': {} frames, travelled {:.1f} m\n", controller, set.name, score.frames, score.travelled_m);
   std::cout << fmt::format("  foot skating (Eq. 5): {:.5f} m/frame at 30 Hz ({:.4f} m/s)\n",
@@ -161,8 +131,7 @@ void run_eval_command(const YamlMap& config, const std::string& controller, cons
   }
   if (!path_csv.empty()) {
     ensure_parent_dir(path_csv);
-    std::string text = "frame,x,z\n";
-    for (int f = 0; f < rec.frames; ++f) text += fmt::format("{},{:.4f},{:.4f}\n", f, rec.root(f).x(), rec.root(f).z());
+    const std::string text = root_path_csv(rec);
     write_file_atomic(path_csv, text.data(), text.size());
   }
   if (!bvh_dir.empty()) {

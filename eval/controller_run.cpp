@@ -2,6 +2,9 @@
 
 #include <cmath>
 
+#include "models/lmm_controller.h"
+#include "models/mann.h"
+#include "models/mann_controller.h"
 #include "motion/error.h"
 
 namespace trajaug {
@@ -12,15 +15,16 @@ std::vector<Vec3> ControllerRecording::root_path() const {
   return out;
 }
 
-Pose evaluation_start_pose(const MotionDatabase& db) {
+int evaluation_start_frame(const MotionDatabase& db) {
   if (db.num_frames == 0 || db.ranges.empty()) fail("evaluation start pose: the database has no frames");
-  int frame = 0;
   for (const ClipRange& r : db.ranges) {
-    if (db.gait_speed[r.start] == GaitSpeed::kIdle) {
-      frame = r.start;
-      break;
-    }
+    if (db.gait_speed[r.start] == GaitSpeed::kIdle) return r.start;
   }
+  return 0;
+}
+
+Pose evaluation_start_pose(const MotionDatabase& db) {
+  const int frame = evaluation_start_frame(db);
   Pose p;
   for (int j = 0; j < db.num_bones; ++j) {
     p.positions.push_back(db.bone_positions[db.index(frame, j)]);
@@ -33,6 +37,36 @@ Pose evaluation_start_pose(const MotionDatabase& db) {
   p.contacts.assign(db.num_contacts(), 1);
   return p;
 }
+
+struct EvalController::Model {
+  std::unique_ptr<MotionMatchingData> mm;
+  std::unique_ptr<MannNet> mann;
+  std::unique_ptr<LmmNets> lmm;
+};
+
+EvalController::EvalController(const std::string& kind, const std::string& model_dir, const MotionDatabase& skeleton_db,
+                               const MotionDatabase& search_db, const MotionMatchingOptions& mm)
+    : model_(std::make_unique<Model>()) {
+  if (kind == "mm") {
+    model_->mm = std::make_unique<MotionMatchingData>(search_db, mm);
+    controller_ = std::make_unique<MotionMatchingController>(*model_->mm);
+  } else if (kind == "mann") {
+    model_->mann = std::make_unique<MannNet>(read_mann(model_dir + "/mann.bin"));
+    MannControllerOptions o;
+    o.simulation = mm.simulation;
+    controller_ = std::make_unique<MannController>(*model_->mann, o);
+  } else if (kind == "lmm") {
+    model_->lmm = std::make_unique<LmmNets>(load_lmm_nets(model_dir));
+    LmmOptions o;
+    o.simulation = mm.simulation;
+    o.fps = skeleton_db.fps;
+    controller_ = std::make_unique<LmmController>(*model_->lmm, skeleton_db.skeleton.parents, o);
+  } else {
+    fail("unknown controller '{}'; expected mm, mann or lmm", kind);
+  }
+}
+
+EvalController::~EvalController() = default;
 
 ControllerRecording run_controller(Controller& controller, const Skeleton& skeleton, const Pose& start,
                                    const TestSet& set) {
@@ -121,6 +155,12 @@ MotionDatabase recording_database(const ControllerRecording& run, const MotionDa
   db.ranges.push_back({0, run.frames, name, false});
   db.validate();
   return db;
+}
+
+std::string root_path_csv(const ControllerRecording& run) {
+  std::string text = "frame,x,z\n";
+  for (int f = 0; f < run.frames; ++f) text += fmt::format("{},{:.4f},{:.4f}\n", f, run.root(f).x(), run.root(f).z());
+  return text;
 }
 
 std::string score_json(const ControllerScore& s) {

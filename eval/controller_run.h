@@ -5,10 +5,12 @@
 // path). The score is the paper's foot skating (Eq. 5) over the whole run and
 // responsiveness (Eq. 6) over the set's marked turns.
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "augment/controller.h"
+#include "augment/motion_matching.h"
 #include "eval/foot_skating.h"
 #include "eval/responsiveness.h"
 #include "eval/test_sets.h"
@@ -35,6 +37,29 @@ struct ControllerRecording {
 // in contact. Controllers trained on different datasets of one source start
 // from the same pose when given that source.
 Pose evaluation_start_pose(const MotionDatabase& db);
+// The frame that pose is taken from.
+int evaluation_start_frame(const MotionDatabase& db);
+
+// A controller of one kind and what it runs on:
+//  * "mm"   motion matching searching `search_db` (held by reference);
+//  * "mann" the MANN of `model_dir`/mann.bin;
+//  * "lmm"  the LMM nets of `model_dir` on `skeleton_db`'s hierarchy.
+// Every kind uses `mm.simulation`, so all steer with the same speeds. Throws
+// Error for an unknown kind or an unreadable model.
+class EvalController {
+ public:
+  EvalController(const std::string& kind, const std::string& model_dir, const MotionDatabase& skeleton_db,
+                 const MotionDatabase& search_db, const MotionMatchingOptions& mm);
+  ~EvalController();
+  EvalController(const EvalController&) = delete;
+  EvalController& operator=(const EvalController&) = delete;
+  Controller& get() { return *controller_; }
+
+ private:
+  struct Model;
+  std::unique_ptr<Model> model_;
+  std::unique_ptr<Controller> controller_;
+};
 
 // Steers `controller` (reset to `start`) with every input of `set`. Throws
 // Error naming the set, the frame and the bone when a pose is not finite or has
@@ -57,6 +82,9 @@ ControllerScore score_run(const ControllerRecording& run, const Skeleton& skelet
 // The run as a one-range database of `like`'s skeleton (for BVH export):
 // velocities by finite differences, contacts as recorded, gait idle.
 MotionDatabase recording_database(const ControllerRecording& run, const MotionDatabase& like, const std::string& name);
+
+// CSV `frame,x,z` of the run's root on the ground (metres).
+std::string root_path_csv(const ControllerRecording& run);
 
 // JSON object of a score (fixed key order; numbers in shortest round-trip form).
 std::string score_json(const ControllerScore& score);

@@ -19,9 +19,6 @@
 #include "eval/coverage.h"
 #include "eval/reproduce.h"
 #include "eval/test_sets.h"
-#include "models/lmm_controller.h"
-#include "models/mann.h"
-#include "models/mann_controller.h"
 #include "motion/database_builder.h"
 #include "motion/database_export.h"
 #include "motion/error.h"
@@ -147,15 +144,6 @@ void store_normalisation(MotionDatabase& db, const MotionMatchingOptions& mm, co
   }
 }
 
-void write_path_csv(const std::string& path, const ControllerRecording& rec) {
-  std::string text = "frame,x,z\n";
-  for (int f = 0; f < rec.frames; ++f) {
-    const Vec3 r = rec.root(f);
-    text += fmt::format("{},{:.4f},{:.4f}\n", f, r.x(), r.z());
-  }
-  write_file_atomic(path, text.data(), text.size());
-}
-
 std::string quoted(const std::string& s) {
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
@@ -208,13 +196,7 @@ Table1 run_reproduce(const ReproduceOptions& o) {
   }
 
   // --- Manual: motion matching steered by recorded human control.
-  RecordedControlOptions rco;
-  rco.walk_forward_mps = mm.simulation.walk_forward_mps;
-  rco.walk_side_mps = mm.simulation.walk_side_mps;
-  rco.walk_backward_mps = mm.simulation.walk_back_mps;
-  rco.run_forward_mps = mm.simulation.run_forward_mps;
-  rco.run_side_mps = mm.simulation.run_side_mps;
-  rco.run_backward_mps = mm.simulation.run_back_mps;
+  const RecordedControlOptions rco = RecordedControlOptions::for_simulation(mm.simulation);
   std::vector<std::string> manual_inputs;
   if (!s.recorded_walk.empty()) manual_inputs.push_back(s.recorded_walk);
   if (!s.recorded_run.empty()) manual_inputs.push_back(s.recorded_run);
@@ -236,12 +218,8 @@ Table1 run_reproduce(const ReproduceOptions& o) {
     }
     const MotionMatchingData data(source, mm);
     const auto& cand = data.index->candidates();
-    const int want = [&] {
-      for (const ClipRange& r : source.ranges) {
-        if (source.gait_speed[r.start] == GaitSpeed::kIdle) return r.start;
-      }
-      return 0;
-    }();
+    // The first motion-matching candidate at or after the evaluation start frame.
+    const int want = evaluation_start_frame(source);
     int start = static_cast<int>(cand.front());
     for (uint32_t c : cand) {
       if (static_cast<int>(c) >= want) {
@@ -364,26 +342,8 @@ Table1 run_reproduce(const ReproduceOptions& o) {
     for (const std::string& c : s.controllers) {
       const std::vector<uint64_t> seeds = c == "mm" ? std::vector<uint64_t>{s.seeds.front()} : s.seeds;
       for (uint64_t seed : seeds) {
-        // The controller and what it runs on live for this (dataset, seed).
-        std::unique_ptr<MotionMatchingData> mm_data;
-        std::unique_ptr<MannNet> mann_net;
-        std::unique_ptr<LmmNets> lmm_nets;
-        std::unique_ptr<Controller> ctl;
-        if (c == "mm") {
-          mm_data = std::make_unique<MotionMatchingData>(db, mm);
-          ctl = std::make_unique<MotionMatchingController>(*mm_data);
-        } else if (c == "mann") {
-          mann_net = std::make_unique<MannNet>(read_mann(model_dir(d, seed, "mann") + "/mann.bin"));
-          MannControllerOptions mo;
-          mo.simulation = mm.simulation;
-          ctl = std::make_unique<MannController>(*mann_net, mo);
-        } else {
-          lmm_nets = std::make_unique<LmmNets>(load_lmm_nets(model_dir(d, seed, "lmm")));
-          LmmOptions lo;
-          lo.simulation = mm.simulation;
-          lo.fps = source.fps;
-          ctl = std::make_unique<LmmController>(*lmm_nets, source.skeleton.parents, lo);
-        }
+        const std::string dir = c == "mm" ? std::string() : model_dir(d, seed, c);
+        EvalController ctl(c, dir, source, db, mm);
         for (const TestSet& set : sets) {
           Table1Run run;
           run.dataset = d.title;
@@ -392,10 +352,11 @@ Table1 run_reproduce(const ReproduceOptions& o) {
           run.seed = seed;
           const std::string stem = fmt::format("{}/eval/{}.{}.seed{}.{}", o.out_dir, d.id, c, seed, set.name);
           try {
-            const ControllerRecording rec = run_controller(*ctl, source.skeleton, start, set);
+            const ControllerRecording rec = run_controller(ctl.get(), source.skeleton, start, set);
             run.score = score_run(rec, source.skeleton, set);
             run.ok = true;
-            write_path_csv(stem + ".path.csv", rec);
+            const std::string path_csv = root_path_csv(rec);
+            write_file_atomic(stem + ".path.csv", path_csv.data(), path_csv.size());
             const std::string json = score_json(run.score) + "\n";
             write_file_atomic(stem + ".json", json.data(), json.size());
             if (s.write_bvh) {

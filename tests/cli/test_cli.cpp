@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -459,6 +460,16 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
   EXPECT_NE(md.find("| Original |"), std::string::npos);
   EXPECT_NE(md.find("| TrajAug |"), std::string::npos);
   EXPECT_EQ(md.find("—"), std::string::npos) << md;  // no empty cell
+  // The figure script draws from the folder (where matplotlib is installed, as
+  // scripts/setup.sh does).
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") == 0) {
+    const std::string cmd = "/usr/bin/python3 " + std::string(TRAJAUG_SOURCE_DIR) + "/scripts/plot_reproduce.py " + dir +
+                            "/out > " + dir + "/figures.log 2>&1";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << read_all(dir + "/figures.log");
+    for (const char* f : {"coverage.png", "test_sets.png", "eval_walk.png", "eval_strafe.png", "loss_trajaug_seed1.png"}) {
+      EXPECT_GT(std::filesystem::file_size(dir + "/out/figures/" + f), 10000u) << f;
+    }
+  }
   // Rerun: everything is current.
   const CliRun again = run("--config " + cfg + " reproduce --out " + dir + "/out --no-figures");
   ASSERT_EQ(again.code, 0) << again.output;
