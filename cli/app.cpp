@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -79,6 +80,7 @@ void ensure_parent_dir(const std::string& path) {
 std::vector<uint64_t> parse_seeds(const std::string& text) {
   std::vector<uint64_t> out;
   if (text.empty()) return out;
+  if (text.back() == ',') fail("--seeds '{}': a trailing comma; expected e.g. 1,2,3", text);
   std::stringstream in(text);
   std::string item;
   while (std::getline(in, item, ',')) {
@@ -96,13 +98,15 @@ SimulationOptions config_simulation(const YamlMap& config) {
   return MotionMatchingOptions::from_yaml(config.map("motion_matching"), {}).simulation;
 }
 
-TestSet make_test_set(const YamlMap& config, const std::string& name, const std::string& recorded) {
+// A test set at `fps` (the database's rate; the recordings are 60 Hz only).
+TestSet make_test_set(const YamlMap& config, const std::string& name, const std::string& recorded, float fps) {
   const auto& rec = recorded_test_set_names();
   if (std::find(rec.begin(), rec.end(), name) != rec.end()) {
     if (recorded.empty()) fail("test set '{}': give --recorded simulation_*.bin (the recording it is cut from)", name);
+    if (std::abs(fps - 60.0f) > 1e-3f) fail("test set '{}': the recordings run at 60 Hz, the database at {:g} Hz", name, fps);
     return recorded_test_set(name, recorded, RecordedControlOptions::for_simulation(config_simulation(config)));
   }
-  return scripted_test_set(name, config_simulation(config));
+  return scripted_test_set(name, config_simulation(config), fps);
 }
 
 // `trajaug eval`: one controller, one test set.
@@ -113,7 +117,7 @@ void run_eval_command(const YamlMap& config, const std::string& controller, cons
   if (skel_path.empty()) fail("eval --controller {}: give --db DB.tadb (the skeleton and start pose)", controller);
   const MotionDatabase db = load_tadb(skel_path);
   const MotionMatchingOptions mm = MotionMatchingOptions::from_yaml(config.map("motion_matching"), {});
-  const TestSet set = make_test_set(config, set_name, recorded);
+  const TestSet set = make_test_set(config, set_name, recorded, db.fps);
   const MotionDatabase search_db = controller == "mm" && model != skel_path ? load_tadb(model) : MotionDatabase{};
   EvalController ctl(controller, model, db, controller == "mm" && model != skel_path ? search_db : db, mm);
   const ControllerRecording rec = run_controller(ctl.get(), db.skeleton, evaluation_start_pose(db), set);
@@ -337,7 +341,7 @@ int run_cli(int argc, char** argv) {
       spdlog::info("import: wrote {} ({} frames, {} ranges)", imp_out, db.num_frames, db.ranges.size());
     } else if (*ctl && !ctl_test_set.empty()) {
       ensure_parent_dir(ctl_out);
-      const TestSet set = make_test_set(config, ctl_test_set, ctl_recorded);
+      const TestSet set = make_test_set(config, ctl_test_set, ctl_recorded, 60.0f);
       write_controls_csv(ctl_out, set.controls);
       const std::string stem = ctl_out.size() > 4 && ctl_out.compare(ctl_out.size() - 4, 4, ".csv") == 0
                                    ? ctl_out.substr(0, ctl_out.size() - 4)

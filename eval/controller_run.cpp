@@ -163,20 +163,24 @@ std::string root_path_csv(const ControllerRecording& run) {
   return text;
 }
 
+std::string json_number(double x) { return std::isfinite(x) ? fmt::format("{}", x) : "null"; }
+
 std::string score_json(const ControllerScore& s) {
   const Responsiveness& r = s.responsiveness;
   std::string turns;
   for (size_t i = 0; i < r.per_turn.size(); ++i) {
     const TurnResponse& t = r.per_turn[i];
     turns += fmt::format("{}{{\"stick_apex\": {}, \"motion_apex\": {}, \"completed\": {}, \"delay_s\": {}}}",
-                         i ? ", " : "", t.stick_apex, t.motion_apex, t.completed ? "true" : "false", t.delay_s);
+                         i ? ", " : "", t.stick_apex, t.motion_apex, t.completed ? "true" : "false",
+                         t.completed ? json_number(t.delay_s) : "null");
   }
   return fmt::format(
       "{{\"test_set\": \"{}\", \"frames\": {}, \"foot_skating_m_per_frame_30hz\": {}, \"foot_skating_m_per_s\": {}, "
       "\"responsiveness_s\": {}, \"turns\": {}, \"turns_completed\": {}, \"turns_not_completed\": {}, "
       "\"travelled_m\": {}, \"per_turn\": [{}]}}",
-      s.test_set, s.frames, s.foot_skating.metres_per_frame_30hz, s.foot_skating.metres_per_second, r.mean_delay_s,
-      r.turns, r.completed, r.not_completed, s.travelled_m, turns);
+      s.test_set, s.frames, json_number(s.foot_skating.metres_per_frame_30hz), json_number(s.foot_skating.metres_per_second),
+      r.completed > 0 ? json_number(r.mean_delay_s) : "null", r.turns, r.completed, r.not_completed,
+      json_number(s.travelled_m), turns);
 }
 
 }  // namespace trajaug

@@ -86,7 +86,10 @@ MotionDatabase recording_database(const ControllerRecording& run, const MotionDa
 // CSV `frame,x,z` of the run's root on the ground (metres).
 std::string root_path_csv(const ControllerRecording& run);
 
-// JSON object of a score (fixed key order; numbers in shortest round-trip form).
+// A JSON number in shortest round-trip form; null when not finite.
+std::string json_number(double x);
+// JSON object of a score (fixed key order). `responsiveness_s` and a turn's
+// `delay_s` are null when no turn (or that turn) was completed.
 std::string score_json(const ControllerScore& score);
 
 }  // namespace trajaug

@@ -57,6 +57,18 @@ ReproduceSettings ReproduceSettings::from_yaml(const YamlMap& m, const std::stri
 
 void ReproduceSettings::validate() const {
   if (seeds.empty()) fail("no training seed (seeds: [1, 2, 3])");
+  for (size_t i = 0; i < seeds.size(); ++i) {
+    for (size_t j = 0; j < i; ++j) {
+      if (seeds[i] == seeds[j]) fail("seed {} is given twice; each seed trains once", seeds[i]);
+    }
+  }
+  auto unique = [](const std::vector<std::string>& v, const char* what) {
+    for (size_t i = 0; i < v.size(); ++i) {
+      if (std::find(v.begin(), v.begin() + i, v[i]) != v.begin() + i) fail("{} '{}' is listed twice", what, v[i]);
+    }
+  };
+  unique(controllers, "controller");
+  unique(test_sets, "test set");
   if (controllers.empty()) fail("no controller; expected some of mann, lmm, mm");
   for (const std::string& c : controllers) {
     if (c != "mann" && c != "lmm" && c != "mm") fail("unknown controller '{}'; expected mann, lmm or mm", c);

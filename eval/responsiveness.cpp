@@ -29,6 +29,7 @@ void ResponsivenessOptions::validate() const {
   if (!(apex_after_completion_s >= 0.0 && apex_after_completion_s <= 5.0)) {
     fail("responsiveness: apex_after_completion_s {} not in [0, 5]", apex_after_completion_s);
   }
+  if (!(max_gap_s > 0.0 && max_gap_s <= 5.0)) fail("responsiveness: max_gap_s {} not in (0, 5]", max_gap_s);
   if (!(complete_within_deg > 0.0 && complete_within_deg < 180.0)) {
     fail("responsiveness: complete_within_deg {} not in (0, 180)", complete_within_deg);
   }
@@ -56,15 +57,24 @@ Responsiveness responsiveness(const ControlTrajectory& c, const std::vector<Test
     travel[f] = std::atan2(d.x(), d.z());
     moving[f] = 1;
   }
-  // |angular rate| of a heading signal at frame f (rad/s), 0 where undefined.
-  auto rate = [&](auto heading, auto live, int f) -> double {
-    if (f <= 0 || f >= n || !live(f) || !live(f - 1)) return 0.0;
-    return std::abs(wrap(heading(f) - heading(f - 1))) * fps;
+  // |angular rate| at frame f (rad/s) of a heading signal defined on some
+  // frames: the change since the last defined frame (at most max_gap_s back)
+  // over the time between them. A turn made through a near-stop (a reversal
+  // that slows under min_speed_mps) keeps its heading change, spread over the gap.
+  const int max_gap = std::max(1, static_cast<int>(std::lround(o.max_gap_s * fps)));
+  auto rate_series = [&](auto heading, auto live) {
+    std::vector<double> r(n, 0.0);
+    int prev = -1;
+    for (int f = 0; f < n; ++f) {
+      if (!live(f)) continue;
+      if (prev >= 0 && f - prev <= max_gap) r[f] = std::abs(wrap(heading(f) - heading(prev))) * fps / (f - prev);
+      prev = f;
+    }
+    return r;
   };
-  auto stick_h = [&](int f) { return stick_heading(c.inputs[f]); };
-  auto stick_ok = [&](int f) { return stick_live(c.inputs[f]); };
-  auto travel_h = [&](int f) { return travel[f]; };
-  auto travel_ok = [&](int f) { return moving[f] != 0; };
+  const std::vector<double> stick_rate =
+      rate_series([&](int f) { return stick_heading(c.inputs[f]); }, [&](int f) { return stick_live(c.inputs[f]); });
+  const std::vector<double> travel_rate = rate_series([&](int f) { return travel[f]; }, [&](int f) { return moving[f] != 0; });
 
   Responsiveness out;
   const double tolerance = o.complete_within_deg * kPi / 180.0;
@@ -74,7 +84,7 @@ Responsiveness responsiveness(const ControlTrajectory& c, const std::vector<Test
     TurnResponse r;
     double best = -1.0;
     for (int f = t.start; f < t.end; ++f) {
-      const double w = rate(stick_h, stick_ok, f);
+      const double w = stick_rate[f];
       if (w > best) best = w, r.stick_apex = f;
     }
     const int last_stick = t.end - 1;
@@ -93,7 +103,7 @@ Responsiveness responsiveness(const ControlTrajectory& c, const std::vector<Test
       const int last = std::min(stop - 1, r.completed_at + static_cast<int>(std::lround(o.apex_after_completion_s * fps)));
       double peak = -1.0;
       for (int f = r.stick_apex; f <= last; ++f) {
-        const double w = rate(travel_h, travel_ok, f);
+        const double w = travel_rate[f];
         if (w > peak) peak = w, r.motion_apex = f;
       }
       r.completed = true;

@@ -9,8 +9,11 @@
 // Definitions used here (the paper states only Eq. 6):
 //  * The direction of travel at frame f is that of the root's ground-plane
 //    displacement from f - k to f + k, k = round(travel_window_s / 2 * fps)
-//    (0.1 s: a central difference that steps and inertialization blends do not
+//    (0.2 s: a central difference that steps and inertialization blends do not
 //    turn into spikes). Frames moving slower than min_speed_mps have none.
+//  * Angular rates (stick and travel) at a frame are the heading change since
+//    the last frame with a direction, over the time between them (at most
+//    max_gap_s), so a reversal through a near-stop still has its apex.
 //  * The search for T^M runs from T^J to the earlier of the next turn's start
 //    and T^J + max_delay_s.
 //  * The character completes the turn when, inside that search, its direction
@@ -35,6 +38,7 @@ struct ResponsivenessOptions {
   double max_delay_s = 3.0;
   double complete_within_deg = 30.0;
   double apex_after_completion_s = 0.25;
+  double max_gap_s = 1.0;  // an angular rate spans at most this many seconds without a direction
 
   void validate() const;
 };

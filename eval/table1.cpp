@@ -54,9 +54,9 @@ CellStats cell_stats(const std::vector<const Table1Run*>& runs) {
   return c;
 }
 
-std::string fmt_stat(const Stat& s, int decimals, bool several_seeds) {
+std::string fmt_stat(const Stat& s, int decimals) {
   if (s.n == 0) return "—";
-  if (!several_seeds) return fmt::format("{:.{}f}", s.mean, decimals);
+  if (s.n < 2) return fmt::format("{:.{}f}", s.mean, decimals);  // one run (one seed, or motion matching)
   return fmt::format("{:.{}f} ± {:.{}f}", s.mean, decimals, s.std, decimals);
 }
 
@@ -75,8 +75,6 @@ std::string json_string(const std::string& s) {
   }
   return out + "\"";
 }
-
-std::string json_number(double x) { return std::isfinite(x) ? fmt::format("{}", x) : "null"; }
 
 std::string csv_cell(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
@@ -140,8 +138,8 @@ std::string table1_markdown(const Table1& t) {
     o << "\n";
     for (const std::string& d : t.datasets) {
       o << "| " << d << " |";
-      for (const auto& s : t.test_sets) o << ' ' << fmt_stat(cell_stats(t.cell(d, c, s)).fs, 4, several) << " |";
-      for (const auto& s : t.test_sets) o << ' ' << fmt_stat(cell_stats(t.cell(d, c, s)).r, 3, several) << " |";
+      for (const auto& s : t.test_sets) o << ' ' << fmt_stat(cell_stats(t.cell(d, c, s)).fs, 4) << " |";
+      for (const auto& s : t.test_sets) o << ' ' << fmt_stat(cell_stats(t.cell(d, c, s)).r, 3) << " |";
       o << "\n";
     }
     o << "\n";

@@ -246,6 +246,11 @@ TestSet recorded_test_set(const std::string& name, const std::string& recording,
   TestSet set;
   set.name = name;
   set.controls = split_recorded(load_recorded_control(recording, options), kRecordedTrainFraction).second;
+  // The nominal path starts where every evaluated character does: the origin.
+  if (!set.controls.path.empty()) {
+    const Vec3 origin = set.controls.path.front();
+    for (Vec3& p : set.controls.path) p -= origin;
+  }
   set.turns = detect_turns(set.controls);
   set.validate();
   return set;

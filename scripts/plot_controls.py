@@ -163,6 +163,8 @@ def plot_test_set(path, fps):
     nominal path by gait and its stick signal, the marked turns (NAME.turns.csv)
     shaded; writes NAME.png."""
     controls = read_csv(path)
+    # Seen from above with +Z up, the character's left (+X) is on the left.
+    controls["path_x"] = -controls["path_x"]
     stem = path[:-4] if path.endswith(".csv") else path
     turns = []
     try:
@@ -178,7 +180,7 @@ def plot_test_set(path, fps):
     for a, b, _ in turns:
         i = (a + b) // 2
         axes[0].plot(controls["path_x"][i], controls["path_z"][i], "kx", ms=7)
-    axes[0].set_title(f"{os.path.basename(stem)}: nominal path by gait; x = marked turns ({len(turns)})")
+    axes[0].set_title(f"{os.path.basename(stem)}: nominal path by gait (seen from above, left on the left); x = marked turns ({len(turns)})")
     draw_stick(axes[1], controls, fps, len(controls["frame"]) / fps)
     for a, b, _ in turns:
         axes[1].axvspan(a / fps, b / fps, color="k", alpha=0.25, lw=0)

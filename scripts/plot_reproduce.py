@@ -16,6 +16,7 @@ usage: plot_reproduce.py OUT
 """
 import csv
 import glob
+import json
 import os
 import subprocess
 import sys
@@ -56,10 +57,11 @@ def coverage(out, figs):
     run(args + ["--max-paths", "2000", "--out", os.path.join(figs, "coverage.png")])
 
 
-def test_sets(out, figs):
-    files = sorted(f for f in glob.glob(os.path.join(out, "test_sets", "*.csv")) if not f.endswith(".turns.csv"))
-    if not files:
-        raise SystemExit(f"{out}/test_sets: no test set CSV")
+def test_sets(out, figs, table):
+    files = [os.path.join(out, "test_sets", name + ".csv") for name in table["test_sets"]]
+    for f in files:
+        if not os.path.exists(f):
+            raise SystemExit(f"{f}: missing (run trajaug reproduce first)")
     fig, axes = plt.subplots(1, len(files), figsize=(5 * len(files), 5), squeeze=False)
     for ax, path in zip(axes[0], files):
         rows = read_csv(path)
@@ -76,7 +78,7 @@ def test_sets(out, figs):
                 for t in csv.DictReader(f):
                     i = (int(t["start"]) + int(t["end"])) // 2
                     ax.plot(-x[i], z[i], "ko", ms=4)
-        ax.set_title(os.path.basename(path)[:-4] + f" ({len(rows) / 60:.0f} s)")
+        ax.set_title(os.path.basename(path)[:-4] + f" ({len(rows)} frames)")
         ax.set_aspect("equal")
         ax.legend(markerscale=6, fontsize=7, loc="best")
     fig.suptitle("Test control sets: nominal path by gait (blue idle, green walk, red run); dots: marked turns")
@@ -85,16 +87,20 @@ def test_sets(out, figs):
     plt.close(fig)
 
 
-def eval_paths(out, figs):
-    files = glob.glob(os.path.join(out, "eval", "*.path.csv"))
-    if not files:
-        raise SystemExit(f"{out}/eval: no evaluated paths")
-    # NAME = dataset.controller.seedS.set.path.csv
+def eval_paths(out, figs, table):
+    # OUT/eval/DATASET.CONTROLLER.seedS.SET.path.csv of the runs in table1.json
+    # (a run without a score has no path; files of earlier configs are ignored).
     runs = {}
-    for f in files:
-        parts = os.path.basename(f).split(".")
-        dataset, controller, seed, test_set = parts[0], parts[1], parts[2], ".".join(parts[3:-2])
-        runs.setdefault(test_set, {}).setdefault(controller, {}).setdefault(dataset, {})[seed] = f
+    for r in table["runs"]:
+        if not r["ok"]:
+            continue
+        test_set = r["score"]["test_set"]
+        key = r["dataset"].lower()
+        f = os.path.join(out, "eval", f"{key}.{r['controller']}.seed{r['seed']}.{test_set}.path.csv")
+        if os.path.exists(f):
+            runs.setdefault(test_set, {}).setdefault(r["controller"], {}).setdefault(key, {})[int(r["seed"])] = f
+    if not runs:
+        raise SystemExit(f"{out}/eval: no evaluated paths")
     for test_set, by_controller in sorted(runs.items()):
         nominal = os.path.join(out, "test_sets", test_set + ".csv")
         controllers = sorted(by_controller)
@@ -108,7 +114,7 @@ def eval_paths(out, figs):
                 seeds = by_controller[c].get(key)
                 if not seeds:
                     continue
-                rows = read_csv(seeds[sorted(seeds)[0]])
+                rows = read_csv(seeds[min(seeds)])
                 ax.plot([-float(r["x"]) for r in rows], [float(r["z"]) for r in rows], lw=1.2, label=label)
             ax.set_title(f"{c} on '{test_set}'")
             ax.set_aspect("equal")
@@ -133,9 +139,14 @@ def main():
     out = sys.argv[1]
     figs = os.path.join(out, "figures")
     os.makedirs(figs, exist_ok=True)
+    table_path = os.path.join(out, "table1.json")
+    if not os.path.exists(table_path):
+        raise SystemExit(f"{table_path}: missing (run trajaug reproduce first)")
+    with open(table_path, encoding="utf-8") as f:
+        table = json.load(f)
     coverage(out, figs)
-    test_sets(out, figs)
-    eval_paths(out, figs)
+    test_sets(out, figs, table)
+    eval_paths(out, figs, table)
     losses(out, figs)
     print(f"plot_reproduce: figures in {figs}")
 

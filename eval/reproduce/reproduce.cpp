@@ -3,10 +3,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <sstream>
+
+#include <sys/wait.h>
 
 #include <spdlog/spdlog.h>
 
@@ -126,7 +129,7 @@ std::vector<std::string> bvh_files(const std::string& dir) {
   std::vector<std::string> out;
   if (fs::is_regular_file(dir)) return {dir};
   if (!fs::is_directory(dir)) fail("reproduce: --source-bvh {}: not a file or a folder", dir);
-  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+  for (const auto& e : fs::directory_iterator(dir)) {  // as `trajaug import DIR`: the folder's own files
     std::string ext = e.path().extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     if (e.is_regular_file() && ext == ".bvh") out.push_back(e.path().string());
@@ -177,10 +180,12 @@ Table1 run_reproduce(const ReproduceOptions& o) {
   Dataset original{"Original", "original", "", data_dir + "/original.tadb", "", ""};
   if (!o.source_bvh.empty()) {
     const std::vector<std::string> files = bvh_files(o.source_bvh);
-    original.key = chain.key({"source bvh", join_hashes(files), "profile " + o.profile, chain.section("import"),
+    const std::string profile_id =
+        fs::is_regular_file(o.profile) ? "profile file " + file_hash_hex(o.profile) : "profile " + o.profile;
+    original.key = chain.key({"source bvh", join_hashes(files), profile_id, chain.section("import"),
                               chain.section("motion_matching")});
     chain.stage("original", original.key, {original.path}, [&] {
-      MotionDatabase db = import_bvh({o.source_bvh}, SkeletonProfile::load(o.profile), import_opt);
+      MotionDatabase db = import_bvh(files, SkeletonProfile::load(o.profile), import_opt);
       store_normalisation(db, mm, "original");
       save_tadb(original.path, db);
     });
@@ -193,6 +198,15 @@ Table1 run_reproduce(const ReproduceOptions& o) {
       store_normalisation(db, mm, "original");
       save_tadb(original.path, db);
     });
+  }
+
+  // The recordings are 60 Hz; so must the source be where they are used.
+  const float source_fps = load_tadb(original.path).fps;
+  const bool recorded_used = !s.recorded_walk.empty() || !s.recorded_run.empty();
+  if (recorded_used && std::abs(source_fps - 60.0f) > 1e-3f) {
+    fail("reproduce: the recorded steering (recorded_walk, recorded_run) runs at 60 Hz, the source database at {:g} Hz; "
+         "set import: fps: 60 or leave the recordings out",
+         source_fps);
   }
 
   // --- Manual: motion matching steered by recorded human control.
@@ -259,7 +273,8 @@ Table1 run_reproduce(const ReproduceOptions& o) {
   for (Dataset& d : datasets) {
     if (!want_mann) break;
     d.phases_path = o.out_dir + "/phases/" + d.id + ".tadb";
-    d.phases_key = chain.key({"phases", d.key, chain.section("phases")});
+    // Training bytes depend on the LibTorch thread count (DESIGN.md), so it is part of the key.
+    d.phases_key = chain.key({"phases", d.key, chain.section("phases"), fmt::format("threads {}", o.train_threads)});
     chain.stage("phases_" + d.id, d.phases_key, {d.phases_path}, [&] {
       MotionDatabase db = load_tadb(d.path);
       const std::string work = o.out_dir + "/phases/" + d.id + ".pae";
@@ -278,7 +293,8 @@ Table1 run_reproduce(const ReproduceOptions& o) {
       if (want_mann) {
         const std::string dir = model_dir(d, seed, "mann");
         chain.stage(fmt::format("mann_{}_seed{}", d.id, seed),
-                    chain.key({"mann", d.phases_key, chain.section("mann"), fmt::format("seed {}", seed)}),
+                    chain.key({"mann", d.phases_key, chain.section("mann"),
+                               fmt::format("seed {} threads {}", seed, o.train_threads)}),
                     {dir + "/mann.bin"}, [&] {
                       fs::remove_all(dir);
                       fs::create_directories(dir);
@@ -291,7 +307,8 @@ Table1 run_reproduce(const ReproduceOptions& o) {
       if (want_lmm) {
         const std::string dir = model_dir(d, seed, "lmm");
         chain.stage(fmt::format("lmm_{}_seed{}", d.id, seed),
-                    chain.key({"lmm", d.key, chain.section("lmm"), fmt::format("seed {}", seed)}),
+                    chain.key({"lmm", d.key, chain.section("lmm"),
+                               fmt::format("seed {} threads {}", seed, o.train_threads)}),
                     {dir + "/decompressor.bin", dir + "/stepper.bin", dir + "/projector.bin"}, [&] {
                       fs::remove_all(dir);
                       fs::create_directories(dir);
@@ -304,7 +321,7 @@ Table1 run_reproduce(const ReproduceOptions& o) {
     }
   }
 
-  // --- Test sets.
+  // --- Test sets, at the source's rate (the recordings are 60 Hz: checked above).
   std::vector<TestSet> sets;
   for (const std::string& name : s.test_sets) {
     if (name == "recorded-walk") {
@@ -312,7 +329,7 @@ Table1 run_reproduce(const ReproduceOptions& o) {
     } else if (name == "recorded-run") {
       sets.push_back(recorded_test_set(name, s.recorded_run, rco));
     } else {
-      sets.push_back(scripted_test_set(name, mm.simulation));
+      sets.push_back(scripted_test_set(name, mm.simulation, source_fps));
     }
     write_controls_csv(o.out_dir + "/test_sets/" + name + ".csv", sets.back().controls);
     write_test_turns_csv(o.out_dir + "/test_sets/" + name + ".turns.csv", sets.back());
@@ -351,10 +368,18 @@ Table1 run_reproduce(const ReproduceOptions& o) {
           run.test_set = set.name;
           run.seed = seed;
           const std::string stem = fmt::format("{}/eval/{}.{}.seed{}.{}", o.out_dir, d.id, c, seed, set.name);
+          fs::remove(stem + ".path.csv");  // no stale output of an earlier run survives a failed one
+          fs::remove(stem + ".json");
+          ControllerRecording rec;
           try {
-            const ControllerRecording rec = run_controller(ctl.get(), source.skeleton, start, set);
+            rec = run_controller(ctl.get(), source.skeleton, start, set);
             run.score = score_run(rec, source.skeleton, set);
             run.ok = true;
+          } catch (const Error& e) {
+            run.error = e.what();
+            spdlog::warn("reproduce: eval {} {} seed {} {}: {}", d.title, c, seed, set.name, e.what());
+          }
+          if (run.ok) {
             const std::string path_csv = root_path_csv(rec);
             write_file_atomic(stem + ".path.csv", path_csv.data(), path_csv.size());
             const std::string json = score_json(run.score) + "\n";
@@ -368,9 +393,6 @@ Table1 run_reproduce(const ReproduceOptions& o) {
                          seed, set.name, run.score.foot_skating.metres_per_frame_30hz,
                          run.score.responsiveness.mean_delay_s, run.score.responsiveness.completed,
                          run.score.responsiveness.turns);
-          } catch (const Error& e) {
-            run.error = e.what();
-            spdlog::warn("reproduce: eval {} {} seed {} {}: {}", d.title, c, seed, set.name, e.what());
           }
           t.runs.push_back(std::move(run));
         }
@@ -397,9 +419,13 @@ Table1 run_reproduce(const ReproduceOptions& o) {
     spdlog::info("reproduce: figures: {}", cmd);
     const int rc = std::system(cmd.c_str());
     if (rc != 0) {
-      fail("reproduce: the figure script failed (exit status {}): {}; the table is written; rerun with --no-figures to "
-           "skip the figures",
-           rc, cmd);
+      const std::string why = rc == -1               ? "could not start a shell"
+                              : WIFSIGNALED(rc)      ? fmt::format("killed by signal {}", WTERMSIG(rc))
+                              : WEXITSTATUS(rc) == 127 ? std::string("exit status 127: the interpreter was not found")
+                                                     : fmt::format("exit status {}", WEXITSTATUS(rc));
+      fail("reproduce: the figure script failed ({}): {}; the table is written; rerun with --no-figures to skip the "
+           "figures",
+           why, cmd);
     }
   }
   return t;

@@ -82,7 +82,11 @@ TEST(ControllerRun, ScoresASlidingDelayedFollowerWithItsKnownAnswers) {
   EXPECT_EQ(score.responsiveness.completed, score.responsiveness.turns);
   EXPECT_NEAR(score.responsiveness.mean_delay_s, 0.3, 1.5 / 60.0);
   EXPECT_NEAR(score.travelled_m, 1.5 * set.controls.num_frames() / 60.0, 0.05);
-  EXPECT_NE(score_json(score).find("\"responsiveness_s\": "), std::string::npos);
+  EXPECT_NE(score_json(score).find("\"responsiveness_s\": 0."), std::string::npos) << score_json(score);
+  // No completed turn: null, not a perfect 0.
+  ControllerScore none = score;
+  none.responsiveness.completed = 0;
+  EXPECT_NE(score_json(none).find("\"responsiveness_s\": null"), std::string::npos);
 }
 
 TEST(ControllerRun, RefusesADivergingControllerOrAnotherRate) {
@@ -189,7 +193,8 @@ TEST(ReproduceSettings, ValidatesAndResolvesPathsAgainstTheConfig) {
   EXPECT_EQ(s.seeds, (std::vector<uint64_t>{3, 4}));
   for (const char* bad : {"recorded_walk: a.bin\ncontrollers: [pfnn]\n", "recorded_walk: a.bin\ntest_sets: [jog]\n",
                           "test_sets: [recorded-run]\nrecorded_walk: a.bin\n", "seeds: [one]\nrecorded_walk: a.bin\n",
-                          "controllers: [mann]\n", "recorded_walk: a.bin\nsped: 3\n"}) {
+                          "controllers: [mann]\n", "recorded_walk: a.bin\nsped: 3\n", "recorded_walk: a.bin\nseeds: [2, 2]\n",
+                          "recorded_walk: a.bin\ntest_sets: [walk, walk]\n"}) {
     EXPECT_THROW(ReproduceSettings::from_yaml(YamlMap::load_string(bad, "t.yaml"), "/x"), Error) << bad;
   }
   EXPECT_EQ(fnv1a_hex(""), "cbf29ce484222325");  // FNV-1a 64 offset basis

@@ -85,6 +85,27 @@ TEST(Responsiveness, TheStickApexIsThePeakAngularRateInsideTheWindow) {
   }
 }
 
+TEST(Responsiveness, AReversalThroughAStopKeepsItsApex) {
+  // A character that slows to a stop, then walks back: its direction is
+  // undefined while it stands, and the 180° change spans the gap.
+  const TestSet set = scripted_test_set("walk");
+  const TestTurn& reversal = set.turns[5];
+  ASSERT_EQ(reversal.label, "reversal 180 left");
+  std::vector<Vec3> root(set.controls.num_frames());
+  const int stop = reversal.start + 6, go = reversal.start + 30;  // stands for 0.4 s
+  float z = 0.0f;
+  for (int f = 0; f < set.controls.num_frames(); ++f) {
+    if (f < stop) z += 1.5f / 60.0f;
+    else if (f >= go) z -= 1.5f / 60.0f;
+    root[f] = Vec3(0.0f, 0.0f, z);
+  }
+  const Responsiveness r = responsiveness(set.controls, {reversal}, root);
+  ASSERT_EQ(r.completed, 1);
+  // The apex falls where the direction comes back, after the stand, not on noise.
+  EXPECT_GE(r.per_turn[0].motion_apex, stop);
+  EXPECT_LE(r.per_turn[0].motion_apex, go + 6);
+}
+
 TEST(Responsiveness, RefusesBadInput) {
   const TestSet set = scripted_test_set("walk");
   EXPECT_THROW(responsiveness(set.controls, set.turns, std::vector<Vec3>(10)), Error);
