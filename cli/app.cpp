@@ -352,6 +352,7 @@ int run_cli(int argc, char** argv) {
     } else if (*ev) {
       run_eval_command(config, ev_controller, ev_model, ev_db, ev_set, ev_recorded, ev_bvh, ev_json, ev_path);
     } else if (*rep) {
+      const std::vector<uint64_t> seeds = parse_seeds(rep_seeds);
 #ifdef TRAJAUG_HAVE_TORCH
       if (g.config.empty()) fail("reproduce: give --config configs/PRESET.yaml (before the subcommand)");
       ReproduceOptions ro;
@@ -359,7 +360,7 @@ int run_cli(int argc, char** argv) {
       ro.out_dir = rep_out;
       ro.source_bvh = rep_bvh;
       ro.profile = rep_profile;
-      ro.seeds = parse_seeds(rep_seeds);
+      ro.seeds = seeds;
       ro.threads = threads;
       ro.train_threads = g.threads > 0 ? g.threads : 1;
       ro.figures = !rep_no_figures;
@@ -369,6 +370,7 @@ int run_cli(int argc, char** argv) {
       std::cout << table1_markdown(t);
       if (!t.complete()) spdlog::warn("reproduce: some cells have no score (see table1.md)");
 #else
+      (void)seeds;
       fail("reproduce: this build has no LibTorch (configure with -DTRAJAUG_WITH_TORCH=ON)");
 #endif
     } else if (*ctl) {
