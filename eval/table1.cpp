@@ -144,36 +144,28 @@ std::string table1_markdown(const Table1& t) {
     }
     o << "\n";
   }
-  o << "## Turns not completed (of the set's marked turns; mean over seeds)\n\n| Controller | Dataset |";
-  for (const auto& s : t.test_sets) o << ' ' << s << " |";
-  o << "\n|---|---|";
-  for (size_t k = 0; k < t.test_sets.size(); ++k) o << "---|";
-  o << "\n";
-  for (const std::string& c : t.controllers) {
-    for (const std::string& d : t.datasets) {
-      o << "| " << c << " | " << d << " |";
-      for (const auto& s : t.test_sets) {
-        const CellStats cs = cell_stats(t.cell(d, c, s));
-        o << ' ' << (cs.not_completed.n ? fmt::format("{:g} / {}", cs.not_completed.mean, cs.turns) : "—") << " |";
+  // One row per (controller, dataset), one column per test set.
+  auto per_cell_table = [&](const std::string& heading, auto cell_text) {
+    o << heading << "\n\n| Controller | Dataset |";
+    for (const auto& s : t.test_sets) o << ' ' << s << " |";
+    o << "\n|---|---|";
+    for (size_t k = 0; k < t.test_sets.size(); ++k) o << "---|";
+    o << "\n";
+    for (const std::string& c : t.controllers) {
+      for (const std::string& d : t.datasets) {
+        o << "| " << c << " | " << d << " |";
+        for (const auto& s : t.test_sets) o << ' ' << cell_text(cell_stats(t.cell(d, c, s))) << " |";
+        o << "\n";
       }
-      o << "\n";
     }
-  }
-  o << "\n## Distance travelled (m; mean over seeds): a controller that barely moves skates little\n\n| Controller | Dataset |";
-  for (const auto& s : t.test_sets) o << ' ' << s << " |";
-  o << "\n|---|---|";
-  for (size_t k = 0; k < t.test_sets.size(); ++k) o << "---|";
-  o << "\n";
-  for (const std::string& c : t.controllers) {
-    for (const std::string& d : t.datasets) {
-      o << "| " << c << " | " << d << " |";
-      for (const auto& s : t.test_sets) {
-        const CellStats cs = cell_stats(t.cell(d, c, s));
-        o << ' ' << (cs.travelled.n ? fmt::format("{:.0f}", cs.travelled.mean) : "—") << " |";
-      }
-      o << "\n";
-    }
-  }
+  };
+  per_cell_table("## Turns not completed (of the set's marked turns; mean over seeds)", [](const CellStats& cs) {
+    return cs.not_completed.n ? fmt::format("{:g} / {}", cs.not_completed.mean, cs.turns) : std::string("—");
+  });
+  per_cell_table("\n## Distance travelled (m; mean over seeds): a controller that barely moves skates little",
+                 [](const CellStats& cs) {
+                   return cs.travelled.n ? fmt::format("{:.0f}", cs.travelled.mean) : std::string("—");
+                 });
   o << "\n## Datasets\n\n| Dataset | frames | coverage std | coverage std (max-normalised) | FS of the data (m/frame at 30 Hz) |\n"
        "|---|---|---|---|---|\n";
   for (const Table1Dataset& d : t.dataset_info) {
