@@ -49,6 +49,7 @@ MannNet random_net() {
   n.g_std = Eigen::VectorXf::Ones(l.g_size());
   n.y_mean = Eigen::VectorXf::Zero(l.y_size());
   n.y_std = Eigen::VectorXf::Constant(l.y_size(), 0.01f);
+  n.gait_amplitude.assign(static_cast<size_t>(MannLayout::kGaitClasses) * l.channels, 1.0f);
   return n;
 }
 

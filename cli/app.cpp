@@ -21,6 +21,7 @@
 #include "eval/coverage.h"
 #include "eval/reproduce.h"
 #include "eval/test_sets.h"
+#include "models/lmm_capture.h"
 #include "cli/version.h"
 #include "motion/bvh.h"
 #include "motion/database_builder.h"
@@ -51,7 +52,9 @@ struct Globals {
 YamlMap load_config(const std::string& path) {
   if (path.empty()) return YamlMap::load_string("{}", "(no config)");
   YamlMap m = YamlMap::load_file(path);
-  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm", "phases", "mann", "reproduce"});
+  m.expect_keys({"import", "synth", "controls", "motion_matching", "augment", "lmm", "phases", "mann", "mann_controller",
+                 "reproduce"});
+  MannControllerOptions::from_yaml(m.map("mann_controller"), MannControllerOptions{});
   if (m.has("reproduce")) {
     ReproduceSettings::from_yaml(m.map("reproduce"), std::filesystem::path(path).parent_path().string());
   }
@@ -98,8 +101,13 @@ SimulationOptions config_simulation(const YamlMap& config) {
   return MotionMatchingOptions::from_yaml(config.map("motion_matching"), {}).simulation;
 }
 
-// A test set at `fps` (the database's rate; the recordings are 60 Hz only).
-TestSet make_test_set(const YamlMap& config, const std::string& name, const std::string& recorded, float fps) {
+// A test set at `fps` (the database's rate; the recordings are 60 Hz only). A
+// name ending in .csv is a user set (user_test_set); `file_fps` is the rate it
+// was recorded at (0: unknown, taken to be the database's).
+TestSet make_test_set(const YamlMap& config, const std::string& name, const std::string& recorded, float fps,
+                      float file_fps = 0.0f) {
+  if (is_test_set_file(name)) return user_test_set(name, config_simulation(config), fps, file_fps);
+  if (file_fps > 0.0f) fail("--test-set-fps applies to a test set FILE.csv, not to the built-in set '{}'", name);
   const auto& rec = recorded_test_set_names();
   if (std::find(rec.begin(), rec.end(), name) != rec.end()) {
     if (recorded.empty()) fail("test set '{}': give --recorded simulation_*.bin (the recording it is cut from)", name);
@@ -112,17 +120,27 @@ TestSet make_test_set(const YamlMap& config, const std::string& name, const std:
 // `trajaug eval`: one controller, one test set.
 void run_eval_command(const YamlMap& config, const std::string& controller, const std::string& model,
                       const std::string& db_path, const std::string& set_name, const std::string& recorded,
-                      const std::string& bvh_dir, const std::string& json_path, const std::string& path_csv) {
+                      const std::string& bvh_dir, const std::string& json_path, const std::string& path_csv,
+                      float set_file_fps = 0.0f) {
   const std::string skel_path = db_path.empty() && controller == "mm" ? model : db_path;
   if (skel_path.empty()) fail("eval --controller {}: give --db DB.tadb (the skeleton and start pose)", controller);
   const MotionDatabase db = load_tadb(skel_path);
   const MotionMatchingOptions mm = MotionMatchingOptions::from_yaml(config.map("motion_matching"), {});
-  const TestSet set = make_test_set(config, set_name, recorded, db.fps);
+  const TestSet set = make_test_set(config, set_name, recorded, db.fps, set_file_fps);
   const MotionDatabase search_db = controller == "mm" && model != skel_path ? load_tadb(model) : MotionDatabase{};
-  EvalController ctl(controller, model, db, controller == "mm" && model != skel_path ? search_db : db, mm);
-  const ControllerRecording rec = run_controller(ctl.get(), db.skeleton, evaluation_start_pose(db), set);
-  const ControllerScore score = score_run(rec, db.skeleton, set);
-  std::cout << fmt::format("{} on '{}': {} frames, travelled {:.1f} m\n", controller, set.name, score.frames, score.travelled_m);
+  const MotionDatabase& data_db = controller == "mm" && model != skel_path ? search_db : db;
+  EvalController ctl(controller, model, db, data_db, mm,
+                     MannControllerOptions::from_yaml(config.map("mann_controller"), MannControllerOptions{}));
+  const Pose start = evaluation_start_pose(db);
+  const ControllerRecording rec = run_controller(ctl.get(), db.skeleton, start, set);
+  const ControllerScore score = score_run(rec, db.skeleton, set, follow_reference(set, mm.simulation, start, data_db));
+  const FollowScore& fo = score.follow;
+  std::cout << fmt::format("{} on '{}': {} frames, travelled {:.1f} m of {:.1f} m nominal\n", controller, set.name,
+                           score.frames, score.travelled_m, fo.nominal_m);
+  std::cout << fmt::format("  follows the stick: {} (root to the simulation: mean {:.2f} m, p95 {:.2f} m{})\n",
+                           fo.follows ? "yes" : "NO", fo.mean_deviation_m, fo.p95_deviation_m,
+                           fo.follows ? "" : "; " + fo.verdict);
+  if (!fo.follows) std::cout << "  its FS and R below are not comparable with a controller that follows\n";
   std::cout << fmt::format("  foot skating (Eq. 5): {:.5f} m/frame at 30 Hz ({:.4f} m/s)\n",
                            score.foot_skating.metres_per_frame_30hz, score.foot_skating.metres_per_second);
   std::cout << fmt::format("  responsiveness (Eq. 6): {:.3f} s over {} of {} turns ({} not completed)\n",
@@ -157,13 +175,27 @@ int run_cli(int argc, char** argv) {
   app.add_option("--config", g.config, "YAML config (validated strictly)")->check(CLI::ExistingFile);
 
   // synth-capture
-  auto* synth = app.add_subcommand("synth-capture", "write the embedded procedural capture as LaFAN1-style BVH takes");
-  std::string synth_out;
+  auto* synth = app.add_subcommand("synth-capture", "write the embedded procedural capture (or, with --from-lmm, the "
+                                    "reference LMM nets' motion) as LaFAN1-style BVH takes");
+  std::string synth_out, synth_lmm;
   uint64_t synth_seed = 0;
-  double synth_minutes = 0.0;
+  double synth_minutes = 0.0, synth_bias = 0.0;
+  int synth_takes = 0;
   synth->add_option("--out", synth_out, "output directory")->required();
   synth->add_option("--seed", synth_seed, "random seed");
   synth->add_option("--minutes", synth_minutes, "total duration in minutes")->check(CLI::Range(0.2, 600.0));
+  auto* synth_from_lmm = synth->add_option("--from-lmm", synth_lmm, "drive these LMM nets (decompressor, stepper, "
+                                           "projector, features_norm.txt; e.g. shared/reference/holden-lmm) with "
+                                           "generated controls instead of the procedural actor")
+                             ->check(CLI::ExistingDirectory);
+  synth->add_option("--direction-bias", synth_bias, "with --from-lmm: share of moving control windows steered "
+                    "forward (the rest strafe: sideways and backward), 0..1 (default 0.7)")
+      ->check(CLI::Range(0.0, 1.0))->needs(synth_from_lmm);
+  synth->add_option("--takes", synth_takes, "with --from-lmm: number of takes (default 4)")
+      ->check(CLI::Range(1, 100))->needs(synth_from_lmm);
+  bool synth_foot_lock = false;
+  synth->add_flag("--foot-lock", synth_foot_lock, "with --from-lmm: lock the toes on the nets' contacts (less skating)")
+      ->needs(synth_from_lmm);
 
   // import
   auto* imp = app.add_subcommand("import", "build a motion database (.tadb) from BVH files or folders");
@@ -188,6 +220,10 @@ int run_cli(int argc, char** argv) {
   std::string info_path, info_profile;
   info->add_option("file", info_path, "BVH or .tadb")->required()->check(CLI::ExistingFile);
   info->add_option("--profile", info_profile, "skeleton profile for a BVH's gait labels (default: the first that fits)");
+  std::string info_thresholds;
+  info->add_option("--contact-thresholds", info_thresholds, "for a BVH: foot-skating thresholds from the profile's "
+                   "height_m or calibrated from the file (default: the profile's contact_thresholds)")
+      ->check(CLI::IsMember({"profile", "calibrate"}));
 
   // controls
   auto* ctl = app.add_subcommand("controls", "write a generated control trajectory (paper section 3.2) as CSV");
@@ -208,7 +244,11 @@ int run_cli(int argc, char** argv) {
       ->required()->check(CLI::ExistingPath);
   ev->add_option("--db", ev_db, "the database giving the skeleton, contact thresholds and start pose "
                  "(default for mm: --model)")->check(CLI::ExistingFile);
-  ev->add_option("--test-set", ev_set, "walk, strafe, run, recorded-walk, recorded-run")->required();
+  ev->add_option("--test-set", ev_set, "walk, strafe, run, recorded-walk, recorded-run, or FILE.csv: a gamepad log "
+                 "or a `controls` CSV (turns from FILE.turns.csv beside it, else detected from the stick)")->required();
+  float ev_set_fps = 0.0f;
+  ev->add_option("--test-set-fps", ev_set_fps, "with --test-set FILE.csv: the rate it was recorded at; it must be the "
+                 "database's (default: taken to be the database's)")->check(CLI::Range(1.0f, 1000.0f));
   ev->add_option("--recorded", ev_recorded, "with a recorded-* test set: the simulation_*.bin")->check(CLI::ExistingFile);
   ev->add_option("--bvh", ev_bvh, "also write the produced motion as BVH into DIR");
   ev->add_option("--json", ev_json, "also write the score as JSON");
@@ -296,7 +336,30 @@ int run_cli(int argc, char** argv) {
     const YamlMap config = load_config(g.config);
     const int threads = resolve_threads(g.threads);
 
-    if (*synth) {
+    if (*synth && !synth_lmm.empty()) {
+      // Defaults from the config's reproduce.lmm_capture, so this writes what reproduce uses.
+      LmmCaptureOptions opt;
+      if (config.has("reproduce") && config.map("reproduce").has("lmm_capture")) {
+        opt = LmmCaptureOptions::from_yaml(config.map("reproduce").map("lmm_capture"), opt);
+      }
+      if (synth->count("--seed")) opt.seed = synth_seed;
+      if (synth->count("--minutes")) opt.minutes = synth_minutes;
+      if (synth->count("--direction-bias")) opt.direction_bias = synth_bias;
+      if (synth->count("--takes")) opt.takes = synth_takes;
+      if (synth->count("--foot-lock")) opt.foot_lock = true;
+      opt.simulation = config_simulation(config);
+      opt.threads = threads;
+      opt.validate();
+      spdlog::info("synth-capture --from-lmm {}: {:.1f} minutes in {} takes, seed {}, direction bias {:.2f}", synth_lmm,
+                   opt.minutes, opt.takes, opt.seed, opt.direction_bias);
+      const LmmNets nets = load_lmm_nets(synth_lmm);
+      const LmmCapture cap = generate_lmm_capture(nets, lafan1_skeleton(), opt);
+      write_lmm_capture(cap, synth_out);
+      for (const auto& take : cap.takes) {
+        spdlog::info("  {}/{}.bvh: {} frames at {:g} Hz, travelled {:.1f} m (the controls ask {:.1f} m)", synth_out,
+                     take.clip.name, take.clip.num_frames, take.clip.fps, take.travelled_m, take.nominal_m);
+      }
+    } else if (*synth) {
       SynthOptions opt = SynthOptions::from_yaml(config.map("synth"), SynthOptions{});
       if (synth->count("--seed")) opt.seed = synth_seed;
       if (synth->count("--minutes")) opt.minutes = synth_minutes;
@@ -350,7 +413,7 @@ int run_cli(int argc, char** argv) {
       spdlog::info("controls: wrote test set '{}' to {} ({} frames, {} marked turns in {}.turns.csv)", set.name, ctl_out,
                    set.controls.num_frames(), set.turns.size(), stem);
     } else if (*ev) {
-      run_eval_command(config, ev_controller, ev_model, ev_db, ev_set, ev_recorded, ev_bvh, ev_json, ev_path);
+      run_eval_command(config, ev_controller, ev_model, ev_db, ev_set, ev_recorded, ev_bvh, ev_json, ev_path, ev_set_fps);
     } else if (*rep) {
       const std::vector<uint64_t> seeds = parse_seeds(rep_seeds);
 #ifdef TRAJAUG_HAVE_TORCH
@@ -369,6 +432,12 @@ int run_cli(int argc, char** argv) {
       const Table1 t = run_reproduce(ro);
       std::cout << table1_markdown(t);
       if (!t.complete()) spdlog::warn("reproduce: some cells have no score (see table1.md)");
+      for (const Table1Run& r : t.runs) {
+        if (r.ok && !r.score.follow.follows) {
+          spdlog::warn("reproduce: {} / {} / seed {} / {} does not follow the stick: {}", r.dataset, r.controller, r.seed,
+                       r.test_set, r.score.follow.verdict);
+        }
+      }
 #else
       (void)seeds;
       fail("reproduce: this build has no LibTorch (configure with -DTRAJAUG_WITH_TORCH=ON)");
@@ -466,7 +535,7 @@ int run_cli(int argc, char** argv) {
       fail("train lmm: this build has no LibTorch (configure with -DTRAJAUG_WITH_TORCH=ON)");
 #endif
     } else if (*info) {
-      std::cout << describe_file(info_path, info_profile);
+      std::cout << describe_file(info_path, info_profile, info_thresholds);
     } else if (*exp) {
       if (exp_bvh.empty() && exp_holden.empty()) fail("export: give --bvh DIR or --holden FILE");
       const MotionDatabase db = load_tadb(exp_db);

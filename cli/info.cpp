@@ -44,8 +44,8 @@ std::string describe_database(const MotionDatabase& db) {
   }
   if (!db.skeleton.roles.contacts.empty()) {
     const FootSkating fs = foot_skating(db);
-    line(fmt::format("foot skating (Eq. 5): {:.5f} m per frame at 30 Hz ({:.4f} m/s)", fs.metres_per_frame_30hz,
-                     fs.metres_per_second));
+    line(fmt::format("foot skating (Eq. 5): {:.5f} m per frame at 30 Hz ({:.4f} m/s); contact below {}",
+                     fs.metres_per_frame_30hz, fs.metres_per_second, contact_thresholds_text(db.skeleton)));
   }
   for (int c = 0; c < db.num_contacts(); ++c) {
     int on = 0;
@@ -77,7 +77,11 @@ std::string describe_database(const MotionDatabase& db) {
   return out;
 }
 
-std::string describe_bvh_file(const std::string& path, const std::string& profile_name) {
+std::string describe_bvh_file(const std::string& path, const std::string& profile_name,
+                              const std::string& contact_thresholds) {
+  if (!contact_thresholds.empty() && contact_thresholds != "profile" && contact_thresholds != "calibrate") {
+    fail("--contact-thresholds: expected profile or calibrate, found '{}'", contact_thresholds);
+  }
   const BvhFile bvh = read_bvh(path);
   int end_sites = 0;
   for (const auto& j : bvh.joints) end_sites += j.has_end_site ? 1 : 0;
@@ -88,7 +92,9 @@ std::string describe_bvh_file(const std::string& path, const std::string& profil
   std::vector<std::string> candidates = profile_name.empty() ? SkeletonProfile::embedded_names()
                                                              : std::vector<std::string>{profile_name};
   for (const std::string& name : candidates) {
-    const SkeletonProfile profile = SkeletonProfile::load(name);
+    SkeletonProfile profile = SkeletonProfile::load(name);
+    if (contact_thresholds == "profile") profile.contact_thresholds = ContactThresholdSource::kProfile;
+    if (contact_thresholds == "calibrate") profile.contact_thresholds = ContactThresholdSource::kCalibrate;
     Skeleton skeleton = bvh_skeleton(bvh, profile.units_to_m);
     try {
       profile.apply(skeleton);
@@ -98,8 +104,12 @@ std::string describe_bvh_file(const std::string& path, const std::string& profil
     }
     const Clip clip = bvh_to_clip(bvh, profile.units_to_m, path);
     try {
-      const MotionDatabase db = build_clip_database(skeleton, profile, clip, ImportOptions{}, {});
+      MotionDatabase db = build_clip_database(skeleton, profile, clip, ImportOptions{}, {});
+      // The thresholds an import of this file alone would store (import measures
+      // over all its files together).
+      const ContactThresholdReport thresholds = calibrate_contact_thresholds(db, profile);
       out += fmt::format("labels with profile '{}' at {:g} Hz:\n", profile.name, db.fps);
+      out += thresholds.summary() + "\n";
       out += describe_database(db);
     } catch (const Error& e) {  // e.g. a clip too short to label: the summary above still holds
       out += fmt::format("(no labels with profile '{}': {})\n", profile.name, e.what());
@@ -110,9 +120,15 @@ std::string describe_bvh_file(const std::string& path, const std::string& profil
   return out;
 }
 
-std::string describe_file(const std::string& path, const std::string& profile) {
-  if (is_tadb_file(path)) return describe_database(load_tadb(path));
-  return describe_bvh_file(path, profile);
+std::string describe_file(const std::string& path, const std::string& profile, const std::string& contact_thresholds) {
+  if (is_tadb_file(path)) {
+    if (!contact_thresholds.empty()) {
+      fail("{}: --contact-thresholds applies to a BVH; a database scores with the thresholds stored at its import",
+           path);
+    }
+    return describe_database(load_tadb(path));
+  }
+  return describe_bvh_file(path, profile, contact_thresholds);
 }
 
 }  // namespace trajaug

@@ -45,14 +45,15 @@ struct EvalController::Model {
 };
 
 EvalController::EvalController(const std::string& kind, const std::string& model_dir, const MotionDatabase& skeleton_db,
-                               const MotionDatabase& search_db, const MotionMatchingOptions& mm)
+                               const MotionDatabase& search_db, const MotionMatchingOptions& mm,
+                               const MannControllerOptions& mann)
     : model_(std::make_unique<Model>()) {
   if (kind == "mm") {
     model_->mm = std::make_unique<MotionMatchingData>(search_db, mm);
     controller_ = std::make_unique<MotionMatchingController>(*model_->mm);
   } else if (kind == "mann") {
     model_->mann = std::make_unique<MannNet>(read_mann(model_dir + "/mann.bin"));
-    MannControllerOptions o;
+    MannControllerOptions o = mann;
     o.simulation = mm.simulation;
     controller_ = std::make_unique<MannController>(*model_->mann, o);
   } else if (kind == "lmm") {
@@ -107,8 +108,18 @@ ControllerRecording run_controller(Controller& controller, const Skeleton& skele
   return rec;
 }
 
+FollowReference follow_reference(const TestSet& set, const SimulationOptions& simulation, const Pose& start,
+                                 const MotionDatabase& training_db, const FollowOptions& options) {
+  FollowReference r;
+  r.simulation_path = simulation_root_path(set, simulation, start);
+  r.simulation = simulation;
+  r.envelope = MotionEnvelope::of(training_db, options.speed_window_s);
+  r.options = options;
+  return r;
+}
+
 ControllerScore score_run(const ControllerRecording& run, const Skeleton& skeleton, const TestSet& set,
-                          const ResponsivenessOptions& options) {
+                          const FollowReference& reference, const ResponsivenessOptions& options) {
   if (run.frames != set.controls.num_frames()) {
     fail("eval '{}': the run has {} frames, the test set {}", set.name, run.frames, set.controls.num_frames());
   }
@@ -122,6 +133,7 @@ ControllerScore score_run(const ControllerRecording& run, const Skeleton& skelet
     const Vec3 d = path[f] - path[f - 1];
     s.travelled_m += std::hypot(d.x(), d.z());
   }
+  s.follow = follow_score(run, skeleton, set, reference);
   return s;
 }
 
@@ -163,6 +175,31 @@ std::string root_path_csv(const ControllerRecording& run) {
   return text;
 }
 
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (char ch : s) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20) {
+      out += fmt::format("\\u{:04x}", c);
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+std::string follow_json(const FollowScore& f) {
+  return fmt::format(
+      "{{\"follows\": {}, \"nominal_m\": {}, \"travelled_m\": {}, \"mean_deviation_m\": {}, \"p95_deviation_m\": {}, "
+      "\"diverged\": {}, \"diverged_frame\": {}, \"frames_out_of_range\": {}, \"verdict\": {}}}",
+      f.follows ? "true" : "false", json_number(f.nominal_m), json_number(f.travelled_m), json_number(f.mean_deviation_m),
+      json_number(f.p95_deviation_m), f.diverged ? "true" : "false", f.diverged ? std::to_string(f.diverged_frame) : "null",
+      f.frames_out_of_range, json_string(f.verdict));
+}
+
 std::string json_number(double x) { return std::isfinite(x) ? fmt::format("{}", x) : "null"; }
 
 std::string score_json(const ControllerScore& s) {
@@ -177,10 +214,10 @@ std::string score_json(const ControllerScore& s) {
   return fmt::format(
       "{{\"test_set\": \"{}\", \"frames\": {}, \"foot_skating_m_per_frame_30hz\": {}, \"foot_skating_m_per_s\": {}, "
       "\"responsiveness_s\": {}, \"turns\": {}, \"turns_completed\": {}, \"turns_not_completed\": {}, "
-      "\"travelled_m\": {}, \"per_turn\": [{}]}}",
+      "\"travelled_m\": {}, \"follow\": {}, \"per_turn\": [{}]}}",
       s.test_set, s.frames, json_number(s.foot_skating.metres_per_frame_30hz), json_number(s.foot_skating.metres_per_second),
       r.completed > 0 ? json_number(r.mean_delay_s) : "null", r.turns, r.completed, r.not_completed,
-      json_number(s.travelled_m), turns);
+      json_number(s.travelled_m), follow_json(s.follow), turns);
 }
 
 }  // namespace trajaug

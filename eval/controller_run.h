@@ -11,6 +11,8 @@
 
 #include "augment/controller.h"
 #include "augment/motion_matching.h"
+#include "models/mann_controller.h"
+#include "eval/follow.h"
 #include "eval/foot_skating.h"
 #include "eval/responsiveness.h"
 #include "eval/test_sets.h"
@@ -44,12 +46,14 @@ int evaluation_start_frame(const MotionDatabase& db);
 //  * "mm"   motion matching searching `search_db` (held by reference);
 //  * "mann" the MANN of `model_dir`/mann.bin;
 //  * "lmm"  the LMM nets of `model_dir` on `skeleton_db`'s hierarchy.
-// Every kind uses `mm.simulation`, so all steer with the same speeds. Throws
+// Every kind uses `mm.simulation`, so all steer with the same speeds; `mann`
+// gives the MANN's run-time options (its `simulation` is replaced by mm's). Throws
 // Error for an unknown kind or an unreadable model.
 class EvalController {
  public:
   EvalController(const std::string& kind, const std::string& model_dir, const MotionDatabase& skeleton_db,
-                 const MotionDatabase& search_db, const MotionMatchingOptions& mm);
+                 const MotionDatabase& search_db, const MotionMatchingOptions& mm,
+                 const MannControllerOptions& mann = MannControllerOptions{});
   ~EvalController();
   EvalController(const EvalController&) = delete;
   EvalController& operator=(const EvalController&) = delete;
@@ -74,10 +78,18 @@ struct ControllerScore {
   Responsiveness responsiveness;  // Eq. (6)
   double travelled_m = 0.0;      // ground-plane length of the root path
   int frames = 0;
+  FollowScore follow;            // the gate: FS and R compare only runs that follow (eval/follow.h)
 };
 
+// `reference` is the simulation's path for `set` and the envelope of the data
+// the controller was trained on (follow_reference).
 ControllerScore score_run(const ControllerRecording& run, const Skeleton& skeleton, const TestSet& set,
-                          const ResponsivenessOptions& options = {});
+                          const FollowReference& reference, const ResponsivenessOptions& options = {});
+
+// The follow reference of a run of `set` from `start` by a controller whose
+// data is `training_db`, steered with `simulation`'s speeds.
+FollowReference follow_reference(const TestSet& set, const SimulationOptions& simulation, const Pose& start,
+                                 const MotionDatabase& training_db, const FollowOptions& options = {});
 
 // The run as a one-range database of `like`'s skeleton (for BVH export):
 // velocities by finite differences, contacts as recorded, gait idle.
@@ -88,6 +100,10 @@ std::string root_path_csv(const ControllerRecording& run);
 
 // A JSON number in shortest round-trip form; null when not finite.
 std::string json_number(double x);
+// A JSON string literal (quotes, backslashes and control characters escaped).
+std::string json_string(const std::string& s);
+// JSON object of a follow score (fixed key order).
+std::string follow_json(const FollowScore& f);
 // JSON object of a score (fixed key order). `responsiveness_s` and a turn's
 // `delay_s` are null when no turn (or that turn) was completed.
 std::string score_json(const ControllerScore& score);

@@ -54,4 +54,13 @@ FootSkating foot_skating(const MotionDatabase& db) {
   return finish(sum, db.num_frames);
 }
 
+std::string contact_thresholds_text(const Skeleton& s) {
+  std::string out;
+  for (const ContactJoint& c : s.roles.contacts) {
+    const std::string name = c.joint >= 0 && c.joint < s.num_bones() ? s.names[c.joint] : "?";
+    out += fmt::format("{}{} {:.1f} cm", out.empty() ? "" : ", ", name, 100.0f * c.height_threshold_m);
+  }
+  return out;
+}
+
 }  // namespace trajaug

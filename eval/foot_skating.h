@@ -5,6 +5,7 @@
 // positions at the motion's own rate, so the same function scores a database,
 // a BVH and a controller's output.
 
+#include <string>
 #include <vector>
 
 #include "motion/database.h"
@@ -26,5 +27,11 @@ FootSkating foot_skating(const Skeleton& skeleton, const std::vector<Vec3>& worl
 
 // Over every range of a database (differences never cross a range boundary).
 FootSkating foot_skating(const MotionDatabase& db);
+
+// The thresholds a skeleton scores with, for reports: "LeftToe 2.2 cm,
+// RightToe 2.2 cm, ..." (roles.contacts order). They are set at import, from
+// the profile or calibrated from the source (calibrate_contact_thresholds in
+// motion/database_builder.h), and travel with the database.
+std::string contact_thresholds_text(const Skeleton& skeleton);
 
 }  // namespace trajaug

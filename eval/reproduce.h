@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "eval/table1.h"
+#include "models/lmm_capture.h"
 
 namespace trajaug {
 
@@ -38,7 +39,9 @@ class YamlMap;
 struct ReproduceSettings {
   std::vector<uint64_t> seeds = {1};            // training seeds (overridden by --seeds)
   std::vector<std::string> controllers = {"mann", "lmm"};  // of mann, lmm, mm
-  std::vector<std::string> test_sets = {"walk", "strafe", "run"};  // scripted or recorded names
+  // Scripted or recorded names, or paths of user sets (FILE.csv, relative to the
+  // config; user_test_set in eval/test_sets.h), named by their file stem.
+  std::vector<std::string> test_sets = {"walk", "strafe", "run"};
   std::string recorded_walk, recorded_run;      // simulation_walk.bin / simulation_run.bin
   std::vector<std::string> gamepad_logs;        // extra Manual controls (CSV, 60 Hz)
   bool manual_mirror = true;                    // also steer with the mirrored recordings
@@ -46,10 +49,17 @@ struct ReproduceSettings {
   int warmup_frames = 60;                       // MM frames before recording each Manual control
   int coverage_samples = 10000;
   bool write_bvh = false;                       // every evaluated run as BVH under OUT/eval_bvh
+  // The embedded source when --source-bvh is not given: "procedural" (the
+  // `synth:` capture) or "lmm-reference" (models/lmm_capture.h: the LMM nets in
+  // `lmm_reference` steered by generated controls, options `lmm_capture:`).
+  std::string source = "procedural";
+  std::string lmm_reference;                    // folder of decompressor.bin, stepper.bin, projector.bin, features_norm.txt
+  LmmCaptureOptions lmm_capture;
 
   // Keys: seeds, controllers, test_sets, recorded_walk, recorded_run,
   // gamepad_logs, manual_mirror, manual_include_original, warmup_frames,
-  // coverage_samples, write_bvh. `base_dir` resolves relative paths.
+  // coverage_samples, write_bvh, source, lmm_reference, lmm_capture (a mapping,
+  // LmmCaptureOptions::from_yaml). `base_dir` resolves relative paths.
   static ReproduceSettings from_yaml(const YamlMap& section, const std::string& base_dir);
   // Throws Error naming the first fault (unknown controller or test set, no
   // seed, a recorded test set or Manual without its recording).
@@ -59,7 +69,7 @@ struct ReproduceSettings {
 struct ReproduceOptions {
   std::string config_path;  // the preset; required
   std::string out_dir;      // required
-  std::string source_bvh;   // a BVH folder (e.g. LaFAN1); empty: the procedural capture of `synth:`
+  std::string source_bvh;   // a BVH folder (e.g. LaFAN1); empty: the embedded source of `reproduce.source`
   std::string profile = "lafan1";
   std::vector<uint64_t> seeds;  // empty: the config's
   int threads = 1;              // data stages (import, augment, Manual)

@@ -24,7 +24,8 @@ bool contains(const std::vector<std::string>& v, const std::string& s) { return 
 
 ReproduceSettings ReproduceSettings::from_yaml(const YamlMap& m, const std::string& base_dir) {
   m.expect_keys({"seeds", "controllers", "test_sets", "recorded_walk", "recorded_run", "gamepad_logs", "manual_mirror",
-                 "manual_include_original", "warmup_frames", "coverage_samples", "write_bvh"});
+                 "manual_include_original", "warmup_frames", "coverage_samples", "write_bvh", "source",
+                 "lmm_reference", "lmm_capture"});
   ReproduceSettings s;
   if (m.has("seeds")) {
     s.seeds.clear();
@@ -36,7 +37,12 @@ ReproduceSettings ReproduceSettings::from_yaml(const YamlMap& m, const std::stri
     }
   }
   if (m.has("controllers")) s.controllers = m.strings("controllers");
-  if (m.has("test_sets")) s.test_sets = m.strings("test_sets");
+  if (m.has("test_sets")) {
+    s.test_sets = m.strings("test_sets");
+    for (std::string& t : s.test_sets) {
+      if (is_test_set_file(t)) t = resolve(base_dir, t);  // a user set: relative to the config
+    }
+  }
   s.recorded_walk = resolve(base_dir, m.string("recorded_walk", ""));
   s.recorded_run = resolve(base_dir, m.string("recorded_run", ""));
   if (m.has("gamepad_logs")) {
@@ -47,6 +53,9 @@ ReproduceSettings ReproduceSettings::from_yaml(const YamlMap& m, const std::stri
   s.warmup_frames = m.integer("warmup_frames", s.warmup_frames, 0, 100000);
   s.coverage_samples = m.integer("coverage_samples", s.coverage_samples, 10, 10000000);
   s.write_bvh = m.boolean("write_bvh", s.write_bvh);
+  s.source = m.string("source", s.source);
+  s.lmm_reference = resolve(base_dir, m.string("lmm_reference", ""));
+  if (m.has("lmm_capture")) s.lmm_capture = LmmCaptureOptions::from_yaml(m.map("lmm_capture"), s.lmm_capture);
   try {
     s.validate();
   } catch (const Error& e) {
@@ -73,14 +82,33 @@ void ReproduceSettings::validate() const {
   for (const std::string& c : controllers) {
     if (c != "mann" && c != "lmm" && c != "mm") fail("unknown controller '{}'; expected mann, lmm or mm", c);
   }
-  if (test_sets.empty()) fail("no test set; expected some of walk, strafe, run, recorded-walk, recorded-run");
+  if (test_sets.empty()) fail("no test set; expected some of walk, strafe, run, recorded-walk, recorded-run, FILE.csv");
+  std::vector<std::string> names;  // as in tables and file names
   for (const std::string& t : test_sets) {
-    if (!contains(scripted_test_set_names(), t) && !contains(recorded_test_set_names(), t)) {
-      fail("unknown test set '{}'; expected walk, strafe, run, recorded-walk or recorded-run", t);
+    const std::string name = test_set_display_name(t);
+    if (is_test_set_file(t)) {
+      if (contains(scripted_test_set_names(), name) || contains(recorded_test_set_names(), name)) {
+        fail("test set file '{}' would be named '{}' (its stem), like the built-in set; rename the file", t, name);
+      }
+      // Read it now, so a bad file stops the run before any training.
+      user_test_set(t, SimulationOptions{}, 60.0f);
+    } else if (!contains(scripted_test_set_names(), t) && !contains(recorded_test_set_names(), t)) {
+      fail("unknown test set '{}'; expected walk, strafe, run, recorded-walk, recorded-run or a FILE.csv of controls",
+           t);
     }
+    if (contains(names, name)) fail("two test sets are named '{}' (file stems must differ)", name);
+    names.push_back(name);
   }
   if (contains(test_sets, "recorded-walk") && recorded_walk.empty()) fail("test set recorded-walk needs recorded_walk: FILE");
   if (contains(test_sets, "recorded-run") && recorded_run.empty()) fail("test set recorded-run needs recorded_run: FILE");
+  if (source != "procedural" && source != "lmm-reference") {
+    fail("unknown source '{}'; expected procedural or lmm-reference", source);
+  }
+  if (source == "lmm-reference" && lmm_reference.empty()) {
+    fail("source lmm-reference needs lmm_reference: DIR (the folder with decompressor.bin, stepper.bin, projector.bin "
+         "and features_norm.txt, e.g. shared/reference/holden-lmm)");
+  }
+  lmm_capture.validate();
   if (recorded_walk.empty() && recorded_run.empty() && gamepad_logs.empty()) {
     fail("the Manual dataset has no controls: give recorded_walk, recorded_run or gamepad_logs");
   }

@@ -27,12 +27,14 @@ Stat stat_of(const std::vector<double>& v) {
 }
 
 struct CellStats {
-  Stat fs, r, not_completed, travelled;
+  Stat fs, r, not_completed, travelled, nominal, deviation, p95_deviation;
   int turns = 0, runs = 0, failed = 0;
+  int following = 0, diverged = 0;  // of the runs with a score
+  bool flagged() const { return runs > 0 && following < runs; }  // some run failed or did not follow
 };
 
 CellStats cell_stats(const std::vector<const Table1Run*>& runs) {
-  std::vector<double> fs, r, nc, tr;
+  std::vector<double> fs, r, nc, tr, nom, dev, p95;
   CellStats c;
   for (const Table1Run* run : runs) {
     ++c.runs;
@@ -45,8 +47,17 @@ CellStats cell_stats(const std::vector<const Table1Run*>& runs) {
     if (resp.completed > 0) r.push_back(resp.mean_delay_s);
     nc.push_back(resp.not_completed);
     tr.push_back(run->score.travelled_m);
+    const FollowScore& f = run->score.follow;
+    nom.push_back(f.nominal_m);
+    dev.push_back(f.mean_deviation_m);
+    p95.push_back(f.p95_deviation_m);
+    c.following += f.follows ? 1 : 0;
+    c.diverged += f.diverged ? 1 : 0;
     c.turns = resp.turns;
   }
+  c.nominal = stat_of(nom);
+  c.deviation = stat_of(dev);
+  c.p95_deviation = stat_of(p95);
   c.fs = stat_of(fs);
   c.r = stat_of(r);
   c.not_completed = stat_of(nc);
@@ -60,20 +71,13 @@ std::string fmt_stat(const Stat& s, int decimals) {
   return fmt::format("{:.{}f} ± {:.{}f}", s.mean, decimals, s.std, decimals);
 }
 
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char ch : s) {
-    const unsigned char c = static_cast<unsigned char>(ch);
-    if (ch == '"' || ch == '\\') {
-      out += '\\';
-      out += ch;
-    } else if (c < 0x20) {
-      out += fmt::format("\\u{:04x}", c);
-    } else {
-      out += ch;
-    }
-  }
-  return out + "\"";
+// A Table 1 number, marked when a run of the cell did not follow its stick
+// (or has no score): "0.0123 ✗ 2/3" says two of the three runs did not follow,
+// so the number is not comparable with an unmarked one.
+std::string flagged_stat(const CellStats& cs, bool foot_skating) {
+  const std::string v = foot_skating ? fmt_stat(cs.fs, 4) : fmt_stat(cs.r, 3);
+  if (!cs.flagged()) return v;
+  return fmt::format("{} ✗ {}/{}", v, cs.runs - cs.following, cs.runs);
 }
 
 std::string csv_cell(const std::string& s) {
@@ -128,6 +132,9 @@ std::string table1_markdown(const Table1& t) {
   o << "Foot skating (FS, Eq. 5) in **metres per frame at 30 Hz**; responsiveness (R, Eq. 6) in **seconds**, "
        "the mean over the turns the character completed (turns never completed are listed below). Lower is better.";
   if (several) o << " Cells are mean ± std over the seeds.";
+  o << " A number marked ✗ k/n comes from n runs of which k did not follow the stick (travelled more than ±20% off "
+       "the character simulation's path length, stayed more than 1 m from its root on average, or diverged; see "
+       "\"Following the stick\" below) or had no score: it is kept, but it is not comparable with an unmarked one.";
   o << "\n\n";
   for (const std::string& c : t.controllers) {
     o << "## " << controller_title(c) << "\n\n| Dataset |";
@@ -138,8 +145,8 @@ std::string table1_markdown(const Table1& t) {
     o << "\n";
     for (const std::string& d : t.datasets) {
       o << "| " << d << " |";
-      for (const auto& s : t.test_sets) o << ' ' << fmt_stat(cell_stats(t.cell(d, c, s)).fs, 4) << " |";
-      for (const auto& s : t.test_sets) o << ' ' << fmt_stat(cell_stats(t.cell(d, c, s)).r, 3) << " |";
+      for (const auto& s : t.test_sets) o << ' ' << flagged_stat(cell_stats(t.cell(d, c, s)), true) << " |";
+      for (const auto& s : t.test_sets) o << ' ' << flagged_stat(cell_stats(t.cell(d, c, s)), false) << " |";
       o << "\n";
     }
     o << "\n";
@@ -159,12 +166,24 @@ std::string table1_markdown(const Table1& t) {
       }
     }
   };
-  per_cell_table("## Turns not completed (of the set's marked turns; mean over seeds)", [](const CellStats& cs) {
+  per_cell_table("## Following the stick (runs that follow / runs; then the mean distance from the character "
+                 "simulation's root, m, mean over seeds)",
+                 [](const CellStats& cs) {
+                   if (cs.runs == 0) return std::string("—");
+                   std::string text = fmt::format("{}/{}", cs.following, cs.runs);
+                   if (cs.deviation.n) text += fmt::format(", {:.2f} m", cs.deviation.mean);
+                   if (cs.diverged) text += fmt::format(", {} diverged", cs.diverged);
+                   if (cs.failed) text += fmt::format(", {} no score", cs.failed);
+                   return text;
+                 });
+  per_cell_table("\n## Turns not completed (of the set's marked turns; mean over seeds)", [](const CellStats& cs) {
     return cs.not_completed.n ? fmt::format("{:g} / {}", cs.not_completed.mean, cs.turns) : std::string("—");
   });
-  per_cell_table("\n## Distance travelled (m; mean over seeds): a controller that barely moves skates little",
+  per_cell_table("\n## Distance travelled (m, mean over seeds, of the simulation's nominal m): a controller that "
+                 "barely moves skates little",
                  [](const CellStats& cs) {
-                   return cs.travelled.n ? fmt::format("{:.0f}", cs.travelled.mean) : std::string("—");
+                   return cs.travelled.n ? fmt::format("{:.0f} of {:.0f}", cs.travelled.mean, cs.nominal.mean)
+                                         : std::string("—");
                  });
   o << "\n## Datasets\n\n| Dataset | frames | coverage std | coverage std (max-normalised) | FS of the data (m/frame at 30 Hz) |\n"
        "|---|---|---|---|---|\n";
@@ -189,7 +208,8 @@ std::string table1_markdown(const Table1& t) {
 std::string table1_csv(const Table1& t) {
   std::ostringstream o;
   o << "dataset,controller,test_set,seeds,runs_failed,foot_skating_m_per_frame_30hz_mean,foot_skating_std,"
-       "responsiveness_s_mean,responsiveness_std,turns,turns_not_completed_mean\n";
+       "responsiveness_s_mean,responsiveness_std,turns,turns_not_completed_mean,runs_following,runs_diverged,"
+       "nominal_m,travelled_m_mean,mean_deviation_m_mean,p95_deviation_m_mean\n";
   for (const std::string& c : t.controllers) {
     for (const std::string& d : t.datasets) {
       for (const std::string& s : t.test_sets) {
@@ -197,7 +217,9 @@ std::string table1_csv(const Table1& t) {
         auto num = [](const Stat& st, bool sd) { return st.n ? fmt::format("{}", sd ? st.std : st.mean) : std::string(); };
         o << csv_cell(d) << ',' << c << ',' << s << ',' << cs.runs << ',' << cs.failed << ',' << num(cs.fs, false) << ','
           << num(cs.fs, true) << ',' << num(cs.r, false) << ',' << num(cs.r, true) << ',' << cs.turns << ','
-          << num(cs.not_completed, false) << '\n';
+          << num(cs.not_completed, false) << ',' << cs.following << ',' << cs.diverged << ',' << num(cs.nominal, false)
+          << ',' << num(cs.travelled, false) << ',' << num(cs.deviation, false) << ',' << num(cs.p95_deviation, false)
+          << '\n';
       }
     }
   }
@@ -211,7 +233,7 @@ std::string table1_json(const Table1& t) {
     for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_string(v[i]);
     return "[" + s + "]";
   };
-  o << "{\n  \"format\": \"trajaug-table1\", \"format_version\": 1,\n";
+  o << "{\n  \"format\": \"trajaug-table1\", \"format_version\": 2,\n";
   o << "  \"preset\": " << json_string(t.preset) << ", \"config_hash\": " << json_string(t.config_hash)
     << ", \"version\": " << json_string(t.version) << ",\n";
   o << "  \"seeds\": [" << fmt::format("{}", fmt::join(t.seeds, ", ")) << "], \"wall_s\": " << json_number(t.wall_s) << ",\n";
@@ -237,7 +259,12 @@ std::string table1_json(const Table1& t) {
           << ", \"std\": " << (cs.fs.n ? json_number(cs.fs.std) : "null") << "}, \"responsiveness\": {\"mean\": "
           << (cs.r.n ? json_number(cs.r.mean) : "null") << ", \"std\": " << (cs.r.n ? json_number(cs.r.std) : "null")
           << "}, \"turns\": " << cs.turns << ", \"turns_not_completed_mean\": "
-          << (cs.not_completed.n ? json_number(cs.not_completed.mean) : "null") << "}";
+          << (cs.not_completed.n ? json_number(cs.not_completed.mean) : "null") << ", \"runs_following\": " << cs.following
+          << ", \"runs_diverged\": " << cs.diverged << ", \"comparable\": " << (cs.flagged() ? "false" : "true")
+          << ", \"nominal_m\": " << (cs.nominal.n ? json_number(cs.nominal.mean) : "null")
+          << ", \"travelled_m_mean\": " << (cs.travelled.n ? json_number(cs.travelled.mean) : "null")
+          << ", \"mean_deviation_m_mean\": " << (cs.deviation.n ? json_number(cs.deviation.mean) : "null")
+          << ", \"p95_deviation_m_mean\": " << (cs.p95_deviation.n ? json_number(cs.p95_deviation.mean) : "null") << "}";
         first = false;
       }
     }

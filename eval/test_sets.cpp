@@ -1,7 +1,10 @@
 #include "eval/test_sets.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
 #include <sstream>
 
 #include "motion/error.h"
@@ -264,6 +267,238 @@ void write_test_turns_csv(const std::string& path, const TestSet& set) {
   }
   const std::string s = out.str();
   write_file_atomic(path, s.data(), s.size());
+}
+
+namespace {
+
+constexpr int64_t kMaxUserCsvBytes = int64_t{256} << 20;  // the gamepad reader's cap
+constexpr const char* kTurnsHeader = "turn,start,end,label";
+constexpr const char* kGamepadHeader = "frame,stick_x,stick_z,gait,facing_x,facing_z";
+constexpr const char* kControlsHeader =
+    "frame,path_x,path_z,stick_x,stick_z,magnitude,idle_forward,idle_strafe,walk_forward,walk_strafe,run_forward,"
+    "run_strafe,facing_x,facing_z";
+
+struct CsvLine {
+  int number = 0;
+  std::string text;
+};
+
+// Lines without their ends (LF, CRLF or CR), a UTF-8 BOM dropped, blank lines skipped.
+std::vector<CsvLine> csv_lines(const std::string& text) {
+  std::vector<CsvLine> out;
+  size_t i = text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0 ? 3 : 0;
+  int number = 1;
+  size_t start = i;
+  for (; i <= text.size(); ++i) {
+    const bool end = i == text.size();
+    if (end || text[i] == '\n' || text[i] == '\r') {
+      const std::string line = text.substr(start, i - start);
+      if (line.find_first_not_of(" \t") != std::string::npos) out.push_back({number, line});
+      if (!end && text[i] == '\r' && i + 1 < text.size() && text[i + 1] == '\n') ++i;
+      ++number;
+      start = i + 1;
+    }
+  }
+  return out;
+}
+
+std::string trimmed(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string::npos) return "";
+  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
+}
+
+std::vector<std::string> csv_cells(const std::string& line) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = line.find(',', start);
+    out.push_back(trimmed(line.substr(start, comma == std::string::npos ? std::string::npos : comma - start)));
+    if (comma == std::string::npos) return out;
+    start = comma + 1;
+  }
+}
+
+std::string joined(const std::vector<std::string>& cells) {
+  std::string out;
+  for (size_t k = 0; k < cells.size(); ++k) out += (k ? "," : "") + cells[k];
+  return out;
+}
+
+long long parse_int_cell(const std::string& cell, const std::string& where, const char* column) {
+  std::string_view v(cell);
+  if (v.size() > 1 && v[0] == '+' && v[1] != '-') v.remove_prefix(1);
+  long long x = 0;
+  const auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);  // locale-independent
+  if (v.empty() || ec != std::errc() || p != v.data() + v.size()) {
+    fail("{}: column {}: expected an integer, found '{}'", where, column, cell);
+  }
+  return x;
+}
+
+float parse_float_cell(const std::string& cell, const std::string& where, const char* column) {
+  std::string_view v(cell);
+  if (v.size() > 1 && v[0] == '+' && v[1] != '-') v.remove_prefix(1);
+  float x = 0.0f;
+  const auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
+  if (v.empty() || ec != std::errc() || p != v.data() + v.size() || !std::isfinite(x)) {
+    fail("{}: column {}: expected a finite decimal number, found '{}'", where, column, cell);
+  }
+  return x;
+}
+
+// The CSV `trajaug controls` writes (controls_csv): its path and magnitude
+// columns are checked but not used (the path is the generator's control path,
+// not the nominal path of the stick; the magnitude is |stick|).
+ControlTrajectory read_generated_controls_csv(const std::string& path, const std::vector<CsvLine>& lines, float fps) {
+  static const char* const kOneHot[kNumControlClasses] = {"idle_forward", "idle_strafe", "walk_forward",
+                                                          "walk_strafe",  "run_forward", "run_strafe"};
+  ControlTrajectory t;
+  t.fps = fps;
+  t.source = path;
+  for (size_t k = 1; k < lines.size(); ++k) {
+    const std::string where = fmt::format("{}:{}", path, lines[k].number);
+    const std::vector<std::string> cells = csv_cells(lines[k].text);
+    if (cells.size() != 14) fail("{}: expected 14 columns ({}), found {}", where, kControlsHeader, cells.size());
+    const long long frame = parse_int_cell(cells[0], where, "frame");
+    if (frame != t.num_frames()) {
+      fail("{}: column frame: expected frame {} (frames count up from 0 by 1), found {}", where, t.num_frames(), frame);
+    }
+    parse_float_cell(cells[1], where, "path_x");  // checked, not used
+    parse_float_cell(cells[2], where, "path_z");
+    ControlInput c;
+    c.stick = Vec3(parse_float_cell(cells[3], where, "stick_x"), 0.0f, parse_float_cell(cells[4], where, "stick_z"));
+    parse_float_cell(cells[5], where, "magnitude");
+    int cls = -1;
+    for (int j = 0; j < kNumControlClasses; ++j) {
+      const std::string& cell = cells[6 + j];
+      if (cell != "0" && cell != "1") fail("{}: column {}: expected 0 or 1, found '{}'", where, kOneHot[j], cell);
+      if (cell == "1") {
+        if (cls >= 0) fail("{}: columns {} and {} are both 1; expected exactly one gait class", where, kOneHot[cls], kOneHot[j]);
+        cls = j;
+      }
+    }
+    if (cls < 0) fail("{}: no gait class column is 1; expected exactly one of {}", where, joined({kOneHot, kOneHot + 6}));
+    c.gait = static_cast<ControlGait>(cls / 2);
+    c.style = static_cast<ControlStyle>(cls % 2);
+    c.facing = Vec3(parse_float_cell(cells[12], where, "facing_x"), 0.0f, parse_float_cell(cells[13], where, "facing_z"));
+    if (c.stick.norm() > 1.0f + 1e-4f) {
+      fail("{}: expected a stick magnitude of at most 1, found {} ({}, {})", where, c.stick.norm(), cells[3], cells[4]);
+    }
+    if (std::abs(c.facing.norm() - 1.0f) > 1e-3f) {
+      fail("{}: expected a unit facing (length within 1e-3 of 1), found length {} ({}, {})", where, c.facing.norm(),
+           cells[12], cells[13]);
+    }
+    if (t.inputs.size() >= static_cast<size_t>(kMaxRecordedFrames)) fail("{}: more than {} frames", where, kMaxRecordedFrames);
+    if (t.inputs.empty() || c.gait_class() != t.inputs.back().gait_class()) t.window_starts.push_back(t.num_frames());
+    t.inputs.push_back(c);
+  }
+  if (t.inputs.empty()) fail("{}: no frames after the header; expected at least one", path);
+  t.validate();
+  return t;
+}
+
+}  // namespace
+
+std::vector<TestTurn> read_test_turns_csv(const std::string& path, int frames) {
+  if (!std::filesystem::exists(path)) fail("{}: no such turns file", path);
+  const std::vector<CsvLine> lines = csv_lines(read_text_file(path, kMaxUserCsvBytes));
+  if (lines.empty()) fail("{}: empty file; expected the header '{}'", path, kTurnsHeader);
+  const std::vector<std::string> header = csv_cells(lines[0].text);
+  if (joined(header) != kTurnsHeader) {
+    fail("{}:{}: expected the header '{}', found '{}'", path, lines[0].number, kTurnsHeader, lines[0].text);
+  }
+  std::vector<TestTurn> turns;
+  for (size_t k = 1; k < lines.size(); ++k) {
+    const std::string where = fmt::format("{}:{}", path, lines[k].number);
+    const std::vector<std::string> cells = csv_cells(lines[k].text);
+    if (cells.size() < 4) fail("{}: expected 4 columns ({}), found {}", where, kTurnsHeader, cells.size());
+    const long long index = parse_int_cell(cells[0], where, "turn");
+    if (index != static_cast<long long>(turns.size())) {
+      fail("{}: column turn: expected turn {} (turns count up from 0 by 1), found {}", where, turns.size(), index);
+    }
+    const long long start = parse_int_cell(cells[1], where, "start");
+    const long long end = parse_int_cell(cells[2], where, "end");
+    if (start < 0 || end > frames || end <= start) {
+      fail("{}: turn {} spans frames [{}, {}); expected a non-empty window inside the set's {} frames (0 <= start < "
+           "end <= {})",
+           where, index, start, end, frames, frames);
+    }
+    if (!turns.empty() && start < turns.back().end) {
+      fail("{}: turn {} starts at frame {}, before the previous turn ends ({}); expected turns in order, not "
+           "overlapping",
+           where, index, start, turns.back().end);
+    }
+    TestTurn t;
+    t.start = static_cast<int>(start);
+    t.end = static_cast<int>(end);
+    t.label = joined({cells.begin() + 3, cells.end()});
+    turns.push_back(t);
+  }
+  return turns;
+}
+
+bool is_test_set_file(const std::string& s) {
+  if (s.size() < 4) return false;
+  std::string ext = s.substr(s.size() - 4);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".csv";
+}
+
+std::string test_set_display_name(const std::string& s) {
+  return is_test_set_file(s) ? std::filesystem::path(s).stem().string() : s;
+}
+
+std::string test_turns_path(const std::string& csv_path) {
+  const std::string stem = is_test_set_file(csv_path) ? csv_path.substr(0, csv_path.size() - 4) : csv_path;
+  return stem + ".turns.csv";
+}
+
+std::vector<Vec3> nominal_path(const ControlTrajectory& c, const SimulationOptions& speeds) {
+  std::vector<Vec3> path;
+  path.reserve(c.inputs.size());
+  Vec3 pos = Vec3::Zero();
+  Quat heading = Quat::Identity();  // a forward gait's facing: the last stick direction
+  const float dt = 1.0f / c.fps;
+  for (const ControlInput& in : c.inputs) {
+    if (in.stick.norm() > 1e-6f) heading = quat_yaw(yaw_of(in.stick));
+    const Quat facing = in.style == ControlStyle::kStrafe ? quat_yaw(yaw_of(in.facing)) : heading;
+    pos += desired_velocity(in, facing, speeds) * dt;
+    path.push_back(pos);
+  }
+  return path;
+}
+
+TestSet user_test_set(const std::string& csv_path, const SimulationOptions& speeds, float fps, float file_fps) {
+  if (!(fps >= 10.0f && fps <= 1000.0f)) fail("{}: rate {} Hz; expected 10..1000", csv_path, fps);
+  if (!is_test_set_file(csv_path)) fail("test set '{}': expected a controls file ending in .csv", csv_path);
+  if (!std::filesystem::is_regular_file(csv_path)) {
+    fail("{}: no such test set file; expected a gamepad CSV ({}) or a `trajaug controls` CSV", csv_path, kGamepadHeader);
+  }
+  if (file_fps > 0.0f && std::abs(file_fps - fps) > 1e-3f) {
+    fail("{}: recorded at {:g} Hz, but the database runs at {:g} Hz; expected the same rate (a set played at another "
+         "rate steers faster or slower than it was recorded: resample the log, or use a database at {:g} Hz)",
+         csv_path, file_fps, fps, file_fps);
+  }
+  TestSet set;
+  set.name = test_set_display_name(csv_path);
+  const std::vector<CsvLine> lines = csv_lines(read_text_file(csv_path, kMaxUserCsvBytes));
+  const std::string header = lines.empty() ? std::string() : joined(csv_cells(lines[0].text));
+  if (header == kControlsHeader) {
+    set.controls = read_generated_controls_csv(csv_path, lines, fps);
+  } else if (header == kGamepadHeader || lines.empty()) {
+    set.controls = read_control_csv(csv_path, fps);  // names FILE:LINE for every fault
+  } else {
+    fail("{}:{}: expected the header '{}' (a gamepad log) or '{}' (written by trajaug controls), found '{}'", csv_path,
+         lines[0].number, kGamepadHeader, kControlsHeader, lines[0].text);
+  }
+  set.controls.source = csv_path;
+  set.controls.path = nominal_path(set.controls, speeds);
+  const std::string turns = test_turns_path(csv_path);
+  set.turns = std::filesystem::exists(turns) ? read_test_turns_csv(turns, set.controls.num_frames())
+                                             : detect_turns(set.controls);
+  set.validate();
+  return set;
 }
 
 }  // namespace trajaug

@@ -70,4 +70,42 @@ std::vector<TestTurn> detect_turns(const ControlTrajectory& controls, double min
 // CSV `turn,start,end,label` (atomically), beside a test set's controls CSV.
 void write_test_turns_csv(const std::string& path, const TestSet& set);
 
+// Reads that CSV for a set of `frames` frames: the header, then one line per
+// turn, `turn` counting up from 0, start/end frames with 0 <= start < end <=
+// frames, turns in order and not overlapping; the label is the rest of the
+// line (it may be empty). A UTF-8 BOM, CRLF/CR line ends and blank lines are
+// fine. Throws Error naming FILE:LINE, what was expected and what was found.
+std::vector<TestTurn> read_test_turns_csv(const std::string& path, int frames);
+
+// A user test set (`eval --test-set FILE.csv`, `reproduce.test_sets`): a path
+// ending in .csv (any case) rather than a set name.
+bool is_test_set_file(const std::string& name_or_path);
+// The set's name in tables and file names: the file stem for a path, else the
+// name itself.
+std::string test_set_display_name(const std::string& name_or_path);
+// FILE.csv -> FILE.turns.csv (the turns written beside a set's controls).
+std::string test_turns_path(const std::string& csv_path);
+
+// A user test set from a controls CSV, played at `fps` (the database's rate):
+//  * the controls: the gamepad CSV of augment/recorded_control.h
+//    (frame,stick_x,stick_z,gait,facing_x,facing_z; read_control_csv), or the
+//    CSV `trajaug controls` writes (controls_csv in augment/control_generator.h;
+//    its path columns are ignored), told apart by the header;
+//  * the turns: FILE.turns.csv beside it when present (read_test_turns_csv),
+//    else detected from the stick (detect_turns);
+//  * the path: the nominal path of the stick (nominal_path), from the origin;
+//  * the name: the file stem.
+// `file_fps` is the rate the file was recorded at when the caller knows it (0:
+// unknown, taken to be `fps`); a different rate is an error, since the set
+// would play faster or slower than it was steered. Throws Error naming the
+// file (and line) for a missing file, a bad header, a bad cell, turns outside
+// the frames, a rate mismatch, and every TestSet::validate() fault.
+TestSet user_test_set(const std::string& csv_path, const SimulationOptions& speeds, float fps, float file_fps = 0.0f);
+
+// The nominal path of a stick (TestSet::controls.path): per frame the
+// simulation's desired velocity (desired_velocity, springs ignored) under the
+// facing the control asks for (strafe: its facing; forward: the stick's
+// direction, kept while the stick is released), integrated from the origin.
+std::vector<Vec3> nominal_path(const ControlTrajectory& controls, const SimulationOptions& speeds);
+
 }  // namespace trajaug

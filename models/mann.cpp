@@ -10,7 +10,7 @@ namespace trajaug {
 namespace {
 
 constexpr char kMagic[4] = {'T', 'A', 'M', 'N'};
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;  // 2: gait_amplitude
 
 void put_matrix(BinaryWriter& w, const Eigen::MatrixXf& m) {
   w.put<uint32_t>(static_cast<uint32_t>(m.rows()));
@@ -119,6 +119,13 @@ void MannNet::validate() const {
   check(x_std, l.x_size(), 1, "input std");
   check(g_mean, l.g_size(), 1, "gating mean");
   check(g_std, l.g_size(), 1, "gating std");
+  if (static_cast<int>(gait_amplitude.size()) != MannLayout::kGaitClasses * l.channels) {
+    fail("mann: {} gait amplitudes, expected {} ({} gait classes x {} channels)", gait_amplitude.size(),
+         MannLayout::kGaitClasses * l.channels, MannLayout::kGaitClasses, l.channels);
+  }
+  for (float a : gait_amplitude) {
+    if (!std::isfinite(a) || a < 0.0f) fail("mann: a gait amplitude of {}: expected finite and >= 0", a);
+  }
   check(y_mean, l.y_size(), 1, "output mean");
   check(y_std, l.y_size(), 1, "output std");
   if ((x_std.array() <= 0.0f).any() || (g_std.array() <= 0.0f).any()) fail("mann: an input std is not positive");
@@ -172,6 +179,7 @@ void write_mann(const std::string& path, const MannNet& n) {
     }
   }
   for (const Eigen::VectorXf* v : {&n.x_mean, &n.x_std, &n.g_mean, &n.g_std, &n.y_mean, &n.y_std}) put_vector(w, *v);
+  put_vector(w, Eigen::Map<const Eigen::VectorXf>(n.gait_amplitude.data(), n.gait_amplitude.size()));
   write_framed_file(path, kMagic, kVersion, w.bytes());
 }
 
@@ -205,6 +213,8 @@ MannNet read_mann(const std::string& path) {
     }
   }
   for (Eigen::VectorXf* v : {&n.x_mean, &n.x_std, &n.g_mean, &n.g_std, &n.y_mean, &n.y_std}) *v = get_vector(r, "normalisation");
+  const Eigen::VectorXf amp = get_vector(r, "gait amplitudes");
+  n.gait_amplitude.assign(amp.data(), amp.data() + amp.size());
   if (r.remaining() != 0) fail("{}: corrupt: {} trailing bytes", path, r.remaining());
   try {
     n.validate();

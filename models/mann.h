@@ -5,7 +5,7 @@
 // weights and blending the experts' outputs are the same, and the latter is
 // what is computed. Normalisation of X, G and Y is part of the net.
 //
-// File `mann.bin`: char[4] "TAMN", uint32 version 1, uint64 body size, body,
+// File `mann.bin`: char[4] "TAMN", uint32 version 2, uint64 body size, body,
 // uint32 CRC-32 (motion/file_io.h framing); layout in docs/FORMATS.md.
 
 #include <string>
@@ -29,6 +29,11 @@ struct MannNet {
   std::vector<std::vector<Eigen::MatrixXf>> weights;  // [layer][expert] [out x in]
   std::vector<std::vector<Eigen::VectorXf>> biases;   // [layer][expert] [out]
   Eigen::VectorXf x_mean, x_std, g_mean, g_std, y_mean, y_std;
+  // The training data's mean phase amplitude per gait class and channel,
+  // [class * channels + c] (classes as ControlInput::gait_class(); 0 where the
+  // data has no frame of a class). The run-time controller keeps the
+  // amplitude of a moving gait from collapsing to the idle level with it.
+  std::vector<float> gait_amplitude;
 
   void validate() const;  // throws Error on inconsistent sizes or non-finite values
   // y [y_size] raw from x [x_size], g [g_size] raw; `alpha` gets the gate weights.

@@ -5,6 +5,7 @@
 
 #include "models/mann_dataset.h"
 #include "motion/error.h"
+#include "motion/yaml_config.h"
 
 namespace trajaug {
 
@@ -12,6 +13,17 @@ namespace {
 constexpr int kHistory = MannLayout::kPast * MannLayout::kTrajectoryStride;  // 60 frames
 constexpr int kPhaseHistory = MannLayout::kPast * MannLayout::kPhaseStride;  // 12 frames
 }  // namespace
+
+MannControllerOptions MannControllerOptions::from_yaml(const YamlMap& m, MannControllerOptions d) {
+  m.expect_keys({"phase_pull_s", "amplitude_smoothing_s", "moving_amplitude_floor", "trajectory_bias", "clamp_sigmas"});
+  auto f = [&](const char* key, float def, double lo, double hi) { return static_cast<float>(m.number(key, def, lo, hi)); };
+  d.phase_pull_s = f("phase_pull_s", d.phase_pull_s, 0.0, 100.0);
+  d.amplitude_smoothing_s = f("amplitude_smoothing_s", d.amplitude_smoothing_s, 0.0, 10.0);
+  d.moving_amplitude_floor = f("moving_amplitude_floor", d.moving_amplitude_floor, 0.0, 2.0);
+  d.trajectory_bias = f("trajectory_bias", d.trajectory_bias, 0.1, 20.0);
+  d.clamp_sigmas = f("clamp_sigmas", d.clamp_sigmas, 1.0, 1000.0);
+  return d;
+}
 
 MannController::MannController(const MannNet& net, const MannControllerOptions& options)
     : net_(net), options_(options) {
@@ -29,6 +41,15 @@ MannController::MannController(const MannNet& net, const MannControllerOptions& 
   out_.velocities.assign(l.bones, Vec3::Zero());
   out_.angular_velocities.assign(l.bones, Vec3::Zero());
   out_.contacts.assign(l.contacts, 0);
+  for (int c = 0; c < l.channels; ++c) {
+    const int i = l.y_phase() + 2 * l.channels + c;
+    max_frequency_.push_back(std::max(0.0f, net_.y_mean[i] + 4.0f * net_.y_std[i]));
+  }
+  if (!(options_.phase_pull_s >= 0.0f) || !(options_.amplitude_smoothing_s >= 0.0f) ||
+      !(options_.moving_amplitude_floor >= 0.0f)) {
+    fail("mann: phase_pull_s {}, amplitude_smoothing_s {}, moving_amplitude_floor {}: expected >= 0",
+         options_.phase_pull_s, options_.amplitude_smoothing_s, options_.moving_amplitude_floor);
+  }
   Pose rest = out_;
   reset(rest);
 }
@@ -134,12 +155,30 @@ const Pose& MannController::step(const ControlInput& input) {
   root_pos_ += step_world;
   root_vel_ = step_world * fps;
   root_rot_ = (quat_yaw(predicted_.dyaw) * root_rot_).normalized();
+  // The phase update (DESIGN.md "MANN at run time"): integrate the predicted
+  // frequency, pull weakly toward the predicted angle along the shorter arc.
+  // A time constant of 0 gives weight 1: the predicted angle as it is.
+  const float pull = options_.phase_pull_s > 0.0f ? 1.0f - std::exp(-dt / options_.phase_pull_s) : 1.0f;
+  const float smooth = options_.amplitude_smoothing_s > 0.0f ? 1.0f - std::exp(-dt / options_.amplitude_smoothing_s) : 1.0f;
+  const bool moving = input.gait != ControlGait::kIdle && input.stick.norm() >= 0.1f;
+  const int gait = input.gait_class();
   for (int c = 0; c < C; ++c) {
     const float s = predicted_.manifold[2 * c], co = predicted_.manifold[2 * c + 1];
-    amplitude_[c] = std::hypot(s, co);
-    float p = std::atan2(s, co) / 6.2831853f;
+    const float f = std::clamp(predicted_.frequency[c], 0.0f, max_frequency_[c]);
+    const float advanced = phase_[c] + f * dt;
+    float d = std::atan2(s, co) / 6.2831853f - advanced;
+    d -= std::round(d);  // [-0.5, 0.5]: the shorter way round
+    const float p = advanced + pull * d;
     phase_[c] = p - std::floor(p);
-    frequency_[c] = std::max(0.0f, predicted_.frequency[c]);
+    frequency_[c] = f;
+    amplitude_[c] += smooth * (std::hypot(s, co) - amplitude_[c]);
+    if (moving) {
+      // A strafe class the data lacks falls back to the forward one of its speed.
+      float reference = net_.gait_amplitude[static_cast<size_t>(gait) * C + c];
+      if (reference == 0.0f) reference = net_.gait_amplitude[static_cast<size_t>(gait & ~1) * C + c];
+      const float floor = options_.moving_amplitude_floor * reference;
+      amplitude_[c] = std::max(amplitude_[c], floor);
+    }
   }
   pose_ = predicted_.pose;
   // Keep the simulation near the character.

@@ -18,6 +18,10 @@
 
 namespace trajaug {
 
+class YamlMap;
+
+// The run-time options; the config's `mann_controller:` section (outside every
+// training cache key: changing them re-evaluates, it never retrains).
 struct MannControllerOptions {
   SimulationOptions simulation;
   // Future sample j of 6 takes (1 - (1 - j/6)^bias) of the user's trajectory.
@@ -26,6 +30,26 @@ struct MannControllerOptions {
   // they are fed back: an autoregressive net that drifts off the data would
   // otherwise run away (an undertrained one reached NaN in ~3000 frames).
   float clamp_sigmas = 10.0f;
+  // The phase of each channel integrates the predicted frequency every frame
+  // (phi += f dt, f clamped to [0, the training data's mean + 4 std]) and is
+  // pulled toward the angle of the predicted manifold with this time constant
+  // (s): weakly, because at 60 Hz the true advance (0.02-0.03 cycles per
+  // frame) is below the net's manifold error, and a phase taken straight from
+  // the prediction stalls (DESIGN.md "MANN at run time"; docs/DECISIONS.md).
+  // 0 takes the predicted angle as it is (the behaviour before the fix).
+  float phase_pull_s = 1.0f;
+  // The amplitude follows the predicted one through a low-pass with this time
+  // constant (s).
+  float amplitude_smoothing_s = 0.1f;
+  // While the stick asks to move (a walk or run gait, |stick| >= 0.1) each
+  // channel's amplitude is kept at least this fraction of the training data's
+  // mean amplitude for the requested gait class (MannNet::gait_amplitude), so
+  // it cannot settle at the idle level; 0 disables the floor.
+  float moving_amplitude_floor = 0.8f;
+
+  // Keys phase_pull_s, amplitude_smoothing_s, moving_amplitude_floor,
+  // trajectory_bias, clamp_sigmas; `simulation` is not read here.
+  static MannControllerOptions from_yaml(const YamlMap& section, MannControllerOptions defaults);
 };
 
 class MannController : public Controller {
@@ -38,6 +62,11 @@ class MannController : public Controller {
   const std::vector<float>& gate() const { return alpha_; }
   // Output values clamped so far (0 for a net that stays on its data).
   long clamped() const { return clamped_; }
+  // The run-time phase state per channel: phase in cycles [0, 1), frequency
+  // (Hz) and amplitude, as fed to the gating network.
+  const std::vector<float>& phases() const { return phase_; }
+  const std::vector<float>& frequencies() const { return frequency_; }
+  const std::vector<float>& amplitudes() const { return amplitude_; }
 
  private:
   struct RootSample {
@@ -54,6 +83,7 @@ class MannController : public Controller {
   std::deque<RootSample> history_;         // the last 60 frames, oldest first
   std::deque<std::vector<float>> phase_history_;  // manifold [2C] of the last 12 frames
   std::vector<float> phase_, frequency_, amplitude_;
+  std::vector<float> max_frequency_;  // per channel, from the output statistics
   MannPose pose_;
   MannOutputState predicted_;  // the last output (future trajectory in the current root frame)
   MannInputState in_;

@@ -98,6 +98,24 @@ void build_pair(const MotionDatabase& db, const MannLayout& l, const ClipRange& 
 
 }  // namespace
 
+std::vector<float> mann_gait_amplitudes(const MotionDatabase& db) {
+  if (db.phases.empty()) fail("mann: the database has no phases; run `trajaug phases` first");
+  const int C = db.phases.channels, K = MannLayout::kGaitClasses;
+  std::vector<double> sum(static_cast<size_t>(K) * C, 0.0);
+  std::vector<int> count(K, 0);
+  for (int f = 0; f < db.num_frames; ++f) {
+    const int k = database_gait_class(db, f);
+    if (k < 0 || k >= K) continue;
+    ++count[k];
+    for (int c = 0; c < C; ++c) sum[static_cast<size_t>(k) * C + c] += db.phases.amplitude[static_cast<size_t>(f) * C + c];
+  }
+  std::vector<float> out(sum.size(), 0.0f);
+  for (int k = 0; k < K; ++k) {
+    for (int c = 0; c < C && count[k] > 0; ++c) out[static_cast<size_t>(k) * C + c] = static_cast<float>(sum[static_cast<size_t>(k) * C + c] / count[k]);
+  }
+  return out;
+}
+
 MannDataset build_mann_dataset(const MotionDatabase& db, int threads) {
   if (db.phases.empty()) fail("mann: the database has no phases; run `trajaug phases` first");
   db.validate();

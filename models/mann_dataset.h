@@ -21,6 +21,11 @@ struct MannDataset {
 // Throws Error if the database has no phases or no pair.
 MannDataset build_mann_dataset(const MotionDatabase& db, int threads = 1);
 
+// The database's mean phase amplitude per gait class (database_gait_class)
+// and channel, [class * channels + c]; 0 for a class with no frame
+// (MannNet::gait_amplitude). Throws Error if the database has no phases.
+std::vector<float> mann_gait_amplitudes(const MotionDatabase& db);
+
 // The pose of a world FK result in the root's frame (bones 1..).
 void root_frame_pose(const std::vector<Vec3>& world_pos, const std::vector<Quat>& world_rot,
                      const std::vector<Vec3>& world_vel, MannPose& out);

@@ -7,6 +7,8 @@
 #include <sstream>
 #include <thread>
 
+#include <spdlog/spdlog.h>
+
 #include "motion/bvh.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
@@ -304,8 +306,150 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
   for (const auto& p : parts) total += p.num_frames;
   db.reserve_frames(total, parts.empty() ? 0 : parts[0].num_bones, parts.empty() ? 0 : parts[0].num_contacts());
   for (const auto& p : parts) db.append(p);
+  const ContactThresholdReport thresholds = calibrate_contact_thresholds(db, profile);
+  spdlog::info("import: {}", thresholds.summary());
   db.validate();
   return db;
+}
+
+namespace {
+
+// The p-th percentile (0..100) of `v`, linear between order statistics; sorts v.
+float percentile(std::vector<float>& v, float p) {
+  std::sort(v.begin(), v.end());
+  const double x = std::clamp(static_cast<double>(p), 0.0, 100.0) / 100.0 * static_cast<double>(v.size() - 1);
+  const size_t i = static_cast<size_t>(std::floor(x));
+  const size_t j = std::min(i + 1, v.size() - 1);
+  return static_cast<float>(v[i] + (x - static_cast<double>(i)) * (v[j] - v[i]));
+}
+
+}  // namespace
+
+std::string ContactThresholdReport::summary() const {
+  std::string out;
+  if (!calibrate) {
+    out = fmt::format("contact thresholds from profile '{}' (height_m):", profile);
+  } else {
+    out = fmt::format("contact thresholds calibrated from the source ({} frames, profile '{}'):", frames, profile);
+    out += has_floor ? fmt::format(" floor {:.1f} cm;", 100.0f * floor_m) : std::string(" no floor (too few planted frames);");
+  }
+  for (size_t k = 0; k < joints.size(); ++k) {
+    const ContactThreshold& j = joints[k];
+    out += fmt::format("{} {} {:.1f} cm", k ? "," : "", j.name, 100.0f * j.threshold_m);
+    if (calibrate && j.calibrated) {
+      out += fmt::format(" (planted at {:.1f} cm over {} frames", 100.0f * j.planted_m, j.planted_frames);
+      if (j.has_swing) out += fmt::format(", swinging down to {:.1f} cm", 100.0f * j.swing_low_m);
+      out += ")";
+    } else if (calibrate) {
+      out += fmt::format(" (profile height_m; too few planted frames to measure: {})", j.planted_frames);
+    }
+  }
+  return out;
+}
+
+ContactThresholdReport calibrate_contact_thresholds(MotionDatabase& db, const SkeletonProfile& profile) {
+  std::vector<ContactJoint>& contacts = db.skeleton.roles.contacts;
+  if (contacts.size() != profile.contacts.size()) {
+    fail("profile '{}': {} contact joints, but the database skeleton has {}; import with the profile it names",
+         profile.name, profile.contacts.size(), contacts.size());
+  }
+  ContactThresholdReport report;
+  report.profile = profile.name;
+  report.calibrate = profile.contact_thresholds == ContactThresholdSource::kCalibrate;
+  report.frames = db.num_frames;
+  report.joints.resize(contacts.size());
+  for (size_t k = 0; k < contacts.size(); ++k) {
+    ContactThreshold& t = report.joints[k];
+    t.joint = contacts[k].joint;
+    t.name = db.skeleton.names[t.joint];
+    t.threshold_m = profile.contacts[k].height_m;
+  }
+  if (report.calibrate) {
+    const ContactCalibration& cal = profile.contact_calibration;
+    const int nb = db.num_bones, nc = static_cast<int>(contacts.size());
+    // Heights of the velocity-planted and of the swinging frames of each contact
+    // joint, range by range (the speed filter never crosses a range boundary, as
+    // in build_clip_database).
+    std::vector<std::vector<float>> planted(nc), swinging(nc);
+    std::vector<Vec3> p(nb), v(nb), av(nb);
+    std::vector<Quat> r(nb);
+    for (const ClipRange& range : db.ranges) {
+      const int n = range.length();
+      std::vector<std::vector<float>> height(nc, std::vector<float>(n)), speed(nc, std::vector<float>(n));
+      for (int f = 0; f < n; ++f) {
+        database_world(db, range.start + f, p.data(), r.data(), v.data(), av.data());
+        for (int c = 0; c < nc; ++c) {
+          height[c][f] = p[contacts[c].joint].y();
+          speed[c][f] = v[contacts[c].joint].norm();
+        }
+      }
+      for (int c = 0; c < nc; ++c) {
+        const auto on = detect_contacts(speed[c], profile.contact_speed_mps, profile.contact_filter_frames);
+        for (int f = 0; f < n; ++f) {
+          if (on[f]) planted[c].push_back(height[c][f]);
+          if (speed[c][f] > cal.swing_speed_mps) swinging[c].push_back(height[c][f]);
+        }
+      }
+    }
+    // Pool each joint with its mirror twin: the controllers learn mirrored data,
+    // and a left/right difference of the capture's calibration is not a gait.
+    auto pooled = [&](const std::vector<std::vector<float>>& per_joint, int c) {
+      std::vector<float> pool = per_joint[c];
+      const int twin = db.skeleton.mirror.empty() ? contacts[c].joint : db.skeleton.mirror[contacts[c].joint];
+      for (int d = 0; d < nc; ++d) {
+        if (d != c && contacts[d].joint == twin) pool.insert(pool.end(), per_joint[d].begin(), per_joint[d].end());
+      }
+      return pool;
+    };
+    std::vector<float> low(nc, 0.0f);
+    std::vector<uint8_t> measured(nc, 0);
+    for (int c = 0; c < nc; ++c) {
+      std::vector<float> pool = pooled(planted, c), swing = pooled(swinging, c);
+      ContactThreshold& t = report.joints[c];
+      t.planted_frames = static_cast<int>(pool.size());
+      t.swing_frames = static_cast<int>(swing.size());
+      if (t.swing_frames >= cal.min_planted_frames) {
+        t.has_swing = true;
+        t.swing_low_m = percentile(swing, cal.swing_percentile);
+      }
+      if (t.planted_frames < cal.min_planted_frames) continue;
+      measured[c] = 1;
+      low[c] = percentile(pool, cal.floor_percentile);
+      t.planted_m = percentile(pool, cal.planted_percentile);
+    }
+    for (int c = 0; c < nc; ++c) {
+      if (!measured[c]) continue;
+      report.floor_m = report.has_floor ? std::min(report.floor_m, low[c]) : low[c];
+      report.has_floor = true;
+    }
+    for (int c = 0; c < nc; ++c) {
+      ContactThreshold& t = report.joints[c];
+      if (!measured[c]) {
+        if (!profile.contacts[c].has_height) {
+          fail("profile '{}' ({}): contact joint '{}' has {} velocity-planted frames (speed < {:g} m/s) in the source; "
+               "calibrating its threshold needs at least {}; give it a height_m in the profile as a fallback, or "
+               "import more motion",
+               profile.name, profile.source, t.name, t.planted_frames, profile.contact_speed_mps,
+               profile.contact_calibration.min_planted_frames);
+        }
+        continue;
+      }
+      t.calibrated = true;
+      // Just above the planted foot, at most halfway to the swinging foot's low tail.
+      float margin = cal.margin_m;
+      if (t.has_swing) margin = std::clamp(0.5f * (t.swing_low_m - t.planted_m), 0.0f, cal.margin_m);
+      t.threshold_m = std::max(t.planted_m + margin, report.floor_m);
+      if (!(t.threshold_m >= 0.0f)) {
+        fail("profile '{}' ({}): contact joint '{}' is planted at {:.1f} cm, so its calibrated threshold {:.1f} cm "
+             "is below y = 0 (the capture's floor is at {:.1f} cm); use contact_thresholds: profile with height_m, "
+             "or raise the capture to the floor",
+             profile.name, profile.source, t.name, 100.0f * t.planted_m, 100.0f * t.threshold_m,
+             100.0f * report.floor_m);
+      }
+    }
+  }
+  for (size_t k = 0; k < contacts.size(); ++k) contacts[k].height_threshold_m = report.joints[k].threshold_m;
+  return report;
 }
 
 MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonProfile& profile,

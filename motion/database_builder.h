@@ -67,4 +67,49 @@ void infer_gait(float speed_mps, float angle_deg, const GaitThresholds& t, GaitS
 // `filter_frames` (offsets -w/2 .. w-w/2-1; contact when at least ceil(w/2) vote for it).
 std::vector<uint8_t> detect_contacts(const std::vector<float>& speeds, float threshold_mps, int filter_frames);
 
+// The foot-skating threshold (Eq. 5) of one contact joint and where it came from.
+struct ContactThreshold {
+  int joint = -1;            // database bone
+  std::string name;
+  float threshold_m = 0.0f;  // world height below which Eq. (5) counts the joint as in contact
+  bool calibrated = false;   // false: the profile's height_m
+  float planted_m = 0.0f;    // calibrated: the planted_percentile of its planted heights
+  int planted_frames = 0;    // velocity-planted frames measured (the joint and its mirror twin)
+  bool has_swing = false;    // enough swinging frames to cap the margin
+  float swing_low_m = 0.0f;  // calibrated: the swing_percentile of its swinging heights
+  int swing_frames = 0;      // frames faster than swing_speed_mps (the joint and its twin)
+};
+
+struct ContactThresholdReport {
+  std::string profile;
+  bool calibrate = false;  // the profile asked for calibration
+  bool has_floor = false;
+  float floor_m = 0.0f;    // calibrated: the floor (world Y) the planted heights stand on
+  int frames = 0;          // frames measured
+  std::vector<ContactThreshold> joints;  // in roles.contacts order
+
+  // One line for the import log and `info`: the floor and every threshold in cm.
+  std::string summary() const;
+};
+
+// Sets db.skeleton.roles.contacts[].height_threshold_m from `profile`, so every
+// later stage (the .tadb, augmentation, the evaluation of controllers on this
+// skeleton) scores foot skating with the same values. kProfile: the profile's
+// height_m. kCalibrate (SkeletonProfile, ContactCalibration): per joint, pooled
+// with its mirror twin over every range, the heights of the velocity-planted
+// frames (speed < contact_speed_mps, majority filter) and of the swinging
+// frames (speed > swing_speed_mps) give
+//   floor     = min over joints of their planted floor_percentile,
+//   planted   = the planted_percentile of the planted heights,
+//   swing_low = the swing_percentile of the swinging heights,
+//   threshold = max(planted + clamp((swing_low - planted) / 2, 0, margin_m), floor)
+// (no cap with fewer than min_planted_frames swinging frames);
+// a joint with fewer than min_planted_frames planted frames keeps the
+// profile's height_m (throws Error naming the profile and the joint when the
+// profile gives none). Throws Error when a calibrated threshold falls below
+// y = 0 (a floor far below the origin: the metric cannot be stored). The same
+// database always gives the same thresholds (they do not depend on the ones
+// it holds). build_database calls it and logs summary().
+ContactThresholdReport calibrate_contact_thresholds(MotionDatabase& db, const SkeletonProfile& profile);
+
 }  // namespace trajaug

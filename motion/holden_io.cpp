@@ -3,6 +3,8 @@
 #include <cmath>
 #include <filesystem>
 
+#include <spdlog/spdlog.h>
+
 #include "motion/database_builder.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
@@ -195,6 +197,17 @@ MotionDatabase load_holden_database(const std::string& path, const std::vector<s
 
   const std::string stem = std::filesystem::path(path).stem().string();
   for (size_t i = 0; i < starts.size(); ++i) db.ranges.push_back({starts[i], stops[i], stem + "_r" + std::to_string(i), false});
+
+  // The format has no foot-skating thresholds: set them as an import does (a
+  // calibrating profile measures them from this motion, so a database exported
+  // and loaded back gets the same values).
+  if (profile) {
+    try {
+      spdlog::info("import: {}", calibrate_contact_thresholds(db, *profile).summary());
+    } catch (const Error& e) {
+      fail("{}: {}", path, e.what());
+    }
+  }
 
   try {
     db.validate();

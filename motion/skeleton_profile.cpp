@@ -19,8 +19,8 @@ std::vector<std::string> SkeletonProfile::embedded_names() {
 }
 
 SkeletonProfile SkeletonProfile::from_yaml(const YamlMap& m) {
-  m.expect_keys({"name", "units_to_m", "time_scale", "roles", "contacts", "mirror",
-                 "contact_detection", "root_smoothing", "gait_labels"});
+  m.expect_keys({"name", "units_to_m", "time_scale", "roles", "contacts", "contact_thresholds",
+                 "contact_calibration", "mirror", "contact_detection", "root_smoothing", "gait_labels"});
   SkeletonProfile p;
   p.source = m.source();
   p.name = m.required_string("name");
@@ -42,11 +42,41 @@ SkeletonProfile SkeletonProfile::from_yaml(const YamlMap& m) {
   p.left_toe = roles.required_string("left_toe");
   p.right_toe = roles.required_string("right_toe");
 
+  const std::string thresholds = m.string("contact_thresholds", "profile");
+  if (thresholds == "profile") {
+    p.contact_thresholds = ContactThresholdSource::kProfile;
+  } else if (thresholds == "calibrate") {
+    p.contact_thresholds = ContactThresholdSource::kCalibrate;
+  } else {
+    fail("{}: expected profile (the contacts' height_m) or calibrate (measured from the source at import), found '{}'",
+         m.where("contact_thresholds"), thresholds);
+  }
+  const bool calibrate = p.contact_thresholds == ContactThresholdSource::kCalibrate;
+  if (m.has("contact_calibration") && !calibrate) {
+    fail("{}: only read with contact_thresholds: calibrate (this profile uses its height_m values)",
+         m.where("contact_calibration"));
+  }
+  const YamlMap cc = m.map("contact_calibration");
+  cc.expect_keys({"floor_percentile", "planted_percentile", "margin_m", "swing_speed_mps", "swing_percentile",
+                  "min_planted_frames"});
+  ContactCalibration& cal = p.contact_calibration;
+  cal.floor_percentile = static_cast<float>(cc.number("floor_percentile", cal.floor_percentile, 0.0, 50.0));
+  cal.planted_percentile = static_cast<float>(cc.number("planted_percentile", cal.planted_percentile, 50.0, 100.0));
+  cal.margin_m = static_cast<float>(cc.number("margin_m", cal.margin_m, 0.0, 0.2));
+  cal.swing_speed_mps = static_cast<float>(cc.number("swing_speed_mps", cal.swing_speed_mps, 0.01, 100.0));
+  cal.swing_percentile = static_cast<float>(cc.number("swing_percentile", cal.swing_percentile, 0.0, 50.0));
+  cal.min_planted_frames = cc.integer("min_planted_frames", cal.min_planted_frames, 1, 1000000);
+
   for (const YamlMap& c : m.maps("contacts")) {
     c.expect_keys({"joint", "height_m", "detect"});
-    p.contacts.push_back({c.required_string("joint"),
-                          static_cast<float>(c.required_number("height_m", 0.0, 1.0)),
-                          c.boolean("detect", false)});
+    Contact contact;
+    contact.joint = c.required_string("joint");
+    contact.has_height = c.has("height_m");
+    if (contact.has_height || !calibrate) {
+      contact.height_m = static_cast<float>(c.required_number("height_m", 0.0, 1.0));
+    }
+    contact.detect = c.boolean("detect", false);
+    p.contacts.push_back(contact);
   }
   if (p.contacts.empty()) fail("{}: at least one contact joint is required", m.where("contacts"));
 
@@ -75,6 +105,10 @@ SkeletonProfile SkeletonProfile::from_yaml(const YamlMap& m) {
   cd.expect_keys({"speed_mps", "filter_frames"});
   p.contact_speed_mps = static_cast<float>(cd.number("speed_mps", 0.15, 1e-4, 10.0));
   p.contact_filter_frames = cd.integer("filter_frames", 6, 1, 121);
+  if (calibrate && cal.swing_speed_mps <= p.contact_speed_mps) {
+    fail("{}: {} m/s must exceed contact_detection.speed_mps ({} m/s): a swinging foot moves faster than a planted one",
+         cc.where("swing_speed_mps"), cal.swing_speed_mps, p.contact_speed_mps);
+  }
 
   const YamlMap rs = m.map("root_smoothing");
   rs.expect_keys({"position_s", "direction_s"});

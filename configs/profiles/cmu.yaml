@@ -13,11 +13,22 @@ roles:
   right_foot: RightFoot
   left_toe: LeftToeBase
   right_toe: RightToeBase
+# Foot-skating thresholds (Eq. 5) are measured from the imported source: the
+# floor and each foot joint's planted height from its velocity-detected
+# contacts, capped below the swinging foot (docs/DECISIONS.md "Foot-skating
+# thresholds that fit the skeleton"). The old hand-set 3.5 / 10 cm counted
+# most swing frames of real CMU captures as contacts (FS 0.064 m/frame on the
+# Xia takes; calibrated: 0.014). height_m below is only the fallback for a
+# joint with too few planted frames to measure (a take under ~1 s): what
+# calibration finds on the three Xia takes together, rounded.
+contact_thresholds: calibrate
+contact_calibration: {floor_percentile: 5, planted_percentile: 95, margin_m: 0.01, swing_speed_mps: 1.0,
+                      swing_percentile: 5, min_planted_frames: 30}
 contacts:
-  - {joint: LeftToeBase, height_m: 0.035, detect: true}
-  - {joint: RightToeBase, height_m: 0.035, detect: true}
-  - {joint: LeftFoot, height_m: 0.10}
-  - {joint: RightFoot, height_m: 0.10}
+  - {joint: LeftToeBase, height_m: 0.012, detect: true}
+  - {joint: RightToeBase, height_m: 0.012, detect: true}
+  - {joint: LeftFoot, height_m: 0.048}
+  - {joint: RightFoot, height_m: 0.048}
 mirror:
   prefixes: [Left, Right, L, R]
 contact_detection: {speed_mps: 0.15, filter_frames: 6}

@@ -12,6 +12,8 @@ roles:
   right_foot: RightFoot
   left_toe: LeftToe
   right_toe: RightToe
+# The paper's foot-skating thresholds for LaFAN1 (section 5.2), kept exactly.
+contact_thresholds: profile
 contacts:
   - {joint: LeftToe, height_m: 0.022, detect: true}
   - {joint: RightToe, height_m: 0.022, detect: true}

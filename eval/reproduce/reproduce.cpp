@@ -22,6 +22,7 @@
 #include "eval/coverage.h"
 #include "eval/reproduce.h"
 #include "eval/test_sets.h"
+#include "models/lmm_capture.h"
 #include "motion/database_builder.h"
 #include "motion/database_export.h"
 #include "motion/error.h"
@@ -189,6 +190,25 @@ Table1 run_reproduce(const ReproduceOptions& o) {
       store_normalisation(db, mm, "original");
       save_tadb(original.path, db);
     });
+    if (s.source != "procedural") spdlog::warn("reproduce: --source-bvh is given, so reproduce.source '{}' is not used", s.source);
+  } else if (s.source == "lmm-reference") {
+    // The reference nets steered by generated controls (models/lmm_capture.h):
+    // its own key, from the nets' bytes and every capture option.
+    LmmCaptureOptions lo = s.lmm_capture;
+    lo.simulation = mm.simulation;
+    lo.threads = o.threads;
+    std::vector<std::string> nets_files;
+    for (const char* f : {"decompressor.bin", "stepper.bin", "projector.bin", "features_norm.txt"}) {
+      nets_files.push_back(s.lmm_reference + "/" + f);
+    }
+    original.key = chain.key({"source lmm-reference", join_hashes(nets_files), lo.key_text(), chain.section("import"),
+                              chain.section("motion_matching")});
+    chain.stage("original", original.key, {original.path}, [&] {
+      const LmmNets nets = load_lmm_nets(s.lmm_reference);
+      MotionDatabase db = lmm_capture_database(generate_lmm_capture(nets, lafan1_skeleton(), lo), import_opt);
+      store_normalisation(db, mm, "original");
+      save_tadb(original.path, db);
+    });
   } else {
     original.key = chain.key({"source synth", chain.section("synth"), chain.section("import"), chain.section("motion_matching")});
     chain.stage("original", original.key, {original.path}, [&] {
@@ -328,11 +348,13 @@ Table1 run_reproduce(const ReproduceOptions& o) {
       sets.push_back(recorded_test_set(name, s.recorded_walk, rco));
     } else if (name == "recorded-run") {
       sets.push_back(recorded_test_set(name, s.recorded_run, rco));
+    } else if (is_test_set_file(name)) {  // a user set (eval/test_sets.h): named by its file stem
+      sets.push_back(user_test_set(name, mm.simulation, source_fps));
     } else {
       sets.push_back(scripted_test_set(name, mm.simulation, source_fps));
     }
-    write_controls_csv(o.out_dir + "/test_sets/" + name + ".csv", sets.back().controls);
-    write_test_turns_csv(o.out_dir + "/test_sets/" + name + ".turns.csv", sets.back());
+    write_controls_csv(o.out_dir + "/test_sets/" + sets.back().name + ".csv", sets.back().controls);
+    write_test_turns_csv(o.out_dir + "/test_sets/" + sets.back().name + ".turns.csv", sets.back());
   }
 
   // --- Evaluation and the table.
@@ -342,9 +364,14 @@ Table1 run_reproduce(const ReproduceOptions& o) {
   t.version = TRAJAUG_VERSION;
   t.seeds = s.seeds;
   t.controllers = s.controllers;
-  t.test_sets = s.test_sets;
+  t.test_sets.clear();
+  for (const TestSet& set : sets) t.test_sets.push_back(set.name);  // a user set's file stem
   const MotionDatabase source = load_tadb(original.path);
   const Pose start = evaluation_start_pose(source);
+  std::vector<std::vector<Vec3>> simulation_paths;  // the follow gate's reference, per set
+  for (const TestSet& set : sets) simulation_paths.push_back(simulation_root_path(set, mm.simulation, start));
+  const MannControllerOptions mann_runtime =
+      MannControllerOptions::from_yaml(config.map("mann_controller"), MannControllerOptions{});
   CoverageOptions co;
   co.samples = s.coverage_samples;
   for (const Dataset& d : datasets) {
@@ -360,8 +387,10 @@ Table1 run_reproduce(const ReproduceOptions& o) {
       const std::vector<uint64_t> seeds = c == "mm" ? std::vector<uint64_t>{s.seeds.front()} : s.seeds;
       for (uint64_t seed : seeds) {
         const std::string dir = c == "mm" ? std::string() : model_dir(d, seed, c);
-        EvalController ctl(c, dir, source, db, mm);
-        for (const TestSet& set : sets) {
+        EvalController ctl(c, dir, source, db, mm, mann_runtime);
+        const MotionEnvelope envelope = MotionEnvelope::of(db);
+        for (size_t si = 0; si < sets.size(); ++si) {
+          const TestSet& set = sets[si];
           Table1Run run;
           run.dataset = d.title;
           run.controller = c;
@@ -373,7 +402,7 @@ Table1 run_reproduce(const ReproduceOptions& o) {
           ControllerRecording rec;
           try {
             rec = run_controller(ctl.get(), source.skeleton, start, set);
-            run.score = score_run(rec, source.skeleton, set);
+            run.score = score_run(rec, source.skeleton, set, FollowReference{simulation_paths[si], mm.simulation, envelope, {}});
             run.ok = true;
           } catch (const Error& e) {
             run.error = e.what();
@@ -389,10 +418,10 @@ Table1 run_reproduce(const ReproduceOptions& o) {
               fs::create_directories(bvh_dir);
               export_database_bvh(recording_database(rec, source, fs::path(stem).filename().string()), bvh_dir);
             }
-            spdlog::info("reproduce: eval {} {} seed {} {}: FS {:.4f} m/frame@30Hz, R {:.3f} s ({}/{} turns)", d.title, c,
-                         seed, set.name, run.score.foot_skating.metres_per_frame_30hz,
+            spdlog::info("reproduce: eval {} {} seed {} {}: FS {:.4f} m/frame@30Hz, R {:.3f} s ({}/{} turns), {}", d.title,
+                         c, seed, set.name, run.score.foot_skating.metres_per_frame_30hz,
                          run.score.responsiveness.mean_delay_s, run.score.responsiveness.completed,
-                         run.score.responsiveness.turns);
+                         run.score.responsiveness.turns, run.score.follow.verdict);
           }
           t.runs.push_back(std::move(run));
         }

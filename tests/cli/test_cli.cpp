@@ -418,6 +418,9 @@ TEST(CliPipeline, TestSetsAndEvalOfMotionMatching) {
   ASSERT_EQ(e.code, 0) << e.output;
   EXPECT_NE(e.output.find("foot skating (Eq. 5)"), std::string::npos) << e.output;
   EXPECT_NE(read_all(dir + "/run.json").find("\"turns_completed\": "), std::string::npos);
+  // Motion matching on its own data goes where the stick says: the gate passes it.
+  EXPECT_NE(e.output.find("follows the stick: yes"), std::string::npos) << e.output;
+  EXPECT_NE(read_all(dir + "/run.json").find("\"follow\": {\"follows\": true"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(dir + "/bvh/mm_run_r0.bvh"));
   // A learned controller needs the database of its skeleton.
   const CliRun m = run("eval --controller lmm --model " + dir + " --test-set walk");
@@ -494,6 +497,65 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("no LibTorch"), std::string::npos) << r.output;
 #endif
+}
+
+// `eval --test-set FILE.csv`: a set written by `controls --test-set` (turns from
+// FILE.turns.csv) and a hand-written gamepad log (turns detected) score motion
+// matching on a tiny database, named by the file stem; a bad line, a missing
+// file and a rate mismatch are one-line errors naming the file.
+TEST(CliPipeline, EvalOfAUserTestSet) {
+  const std::string dir = temp_dir("user_set");
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
+  ASSERT_EQ(run("--config " + cfg + " synth-capture --out " + dir + "/cap").code, 0);
+  ASSERT_EQ(run("--config " + cfg + " import " + dir + "/cap --profile lafan1 --out " + dir + "/src.tadb").code, 0);
+  ASSERT_EQ(run("controls --test-set run --out " + dir + "/myrun.csv").code, 0);
+  const CliRun e = run("--config " + cfg + " eval --controller mm --model " + dir + "/src.tadb --test-set " + dir +
+                       "/myrun.csv --json " + dir + "/myrun.json");
+  ASSERT_EQ(e.code, 0) << e.output;
+  EXPECT_NE(e.output.find("mm on 'myrun'"), std::string::npos) << e.output;
+  const CliRun b = run("--config " + cfg + " eval --controller mm --model " + dir + "/src.tadb --test-set run");
+  ASSERT_EQ(b.code, 0) << b.output;
+  // The same five turns as the built-in set.
+  EXPECT_NE(e.output.find("of 5 turns"), std::string::npos) << e.output;
+  EXPECT_NE(b.output.find("of 5 turns"), std::string::npos) << b.output;
+  // A gamepad log: idle, walk forward, a sharp turn to the right, walk on.
+  std::string log = "frame,stick_x,stick_z,gait,facing_x,facing_z\n";
+  for (int f = 0; f < 420; ++f) {
+    const bool idle = f < 60;
+    const bool turned = f >= 240;
+    log += std::to_string(f) + (idle ? ",0,0,idle,0,1\n" : turned ? ",-1,0,walk,-1,0\n" : ",0,1,walk,0,1\n");
+  }
+  std::ofstream(dir + "/pad.csv") << log;
+  const CliRun g = run("--config " + cfg + " eval --controller mm --model " + dir + "/src.tadb --test-set " + dir +
+                       "/pad.csv");
+  ASSERT_EQ(g.code, 0) << g.output;
+  EXPECT_NE(g.output.find("mm on 'pad': 420 frames"), std::string::npos) << g.output;
+  EXPECT_NE(g.output.find("of 1 turns"), std::string::npos) << g.output;  // detected from the stick
+  std::ofstream(dir + "/bad.csv") << "frame,stick_x,stick_z,gait,facing_x,facing_z\n0,0,1,walk,0,1\n1,0,1,jog,0,1\n";
+  const CliRun bad = run("eval --controller mm --model " + dir + "/src.tadb --test-set " + dir + "/bad.csv");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.output.find(dir + "/bad.csv:3: column gait"), std::string::npos) << bad.output;
+  const CliRun gone = run("eval --controller mm --model " + dir + "/src.tadb --test-set " + dir + "/gone.csv");
+  EXPECT_EQ(gone.code, 1);
+  EXPECT_NE(gone.output.find(dir + "/gone.csv: no such test set file"), std::string::npos) << gone.output;
+  const CliRun rate =
+      run("eval --controller mm --model " + dir + "/src.tadb --test-set " + dir + "/pad.csv --test-set-fps 30");
+  EXPECT_EQ(rate.code, 1);
+  EXPECT_NE(rate.output.find("recorded at 30 Hz, but the database runs at 60 Hz"), std::string::npos) << rate.output;
+}
+
+// `info` prints the foot-skating thresholds it scores with: calibrated for the
+// cmu profile (with the floor), the profile's own with --contact-thresholds profile.
+TEST(CliPipeline, InfoPrintsTheContactThresholds) {
+  const std::string bvh = std::string(TRAJAUG_SHARED_DIR) + "/reference/xia-bvh/neutral_01_000.bvh";
+  const CliRun c = run("info " + bvh + " --profile cmu");
+  ASSERT_EQ(c.code, 0) << c.output;
+  EXPECT_NE(c.output.find("contact thresholds calibrated from the source"), std::string::npos) << c.output;
+  EXPECT_NE(c.output.find("floor "), std::string::npos) << c.output;
+  const CliRun p = run("info " + bvh + " --profile cmu --contact-thresholds profile");
+  ASSERT_EQ(p.code, 0) << p.output;
+  EXPECT_NE(p.output.find("contact thresholds from profile 'cmu' (height_m)"), std::string::npos) << p.output;
+  EXPECT_NE(run("info " + bvh + " --contact-thresholds guess").code, 0);
 }
 
 }  // namespace

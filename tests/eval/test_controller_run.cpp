@@ -73,7 +73,12 @@ TEST(ControllerRun, ScoresASlidingDelayedFollowerWithItsKnownAnswers) {
   const ControllerRecording rec = run_controller(c, s, toe_pose(), set);
   ASSERT_EQ(rec.frames, set.controls.num_frames());
   EXPECT_TRUE(rec.world_positions[1].isApprox(Vec3(0.0f, 0.02f, 0.0f) + rec.root(0) - Vec3(0.0f, 0.92f, 0.0f), 1e-5f));
-  const ControllerScore score = score_run(rec, s, set);
+  MotionEnvelope envelope;
+  envelope.lo = {Vec3::Zero(), Vec3(0.0f, -1.0f, 0.0f)};
+  envelope.hi = {Vec3::Zero(), Vec3(0.0f, -0.8f, 0.0f)};
+  envelope.max_root_speed_mps = 2.0;
+  const FollowReference ref{simulation_root_path(set, SimulationOptions{}, toe_pose()), SimulationOptions{}, envelope, {}};
+  const ControllerScore score = score_run(rec, s, set, ref);
   // Eq. (5): the toe is always planted and moves at 1.5 m/s (a little less at
   // the turns' corners, where the central difference cuts them).
   EXPECT_NEAR(score.foot_skating.metres_per_second, 1.5, 0.01);
@@ -83,6 +88,12 @@ TEST(ControllerRun, ScoresASlidingDelayedFollowerWithItsKnownAnswers) {
   EXPECT_NEAR(score.responsiveness.mean_delay_s, 0.3, 1.5 / 60.0);
   EXPECT_NEAR(score.travelled_m, 1.5 * set.controls.num_frames() / 60.0, 0.05);
   EXPECT_NE(score_json(score).find("\"responsiveness_s\": 0."), std::string::npos) << score_json(score);
+  // 1.5 m/s where the simulation walks 1.75 (slowing at its reversals), 0.3 s
+  // late at every corner: slow and sluggish, but going where the stick says.
+  EXPECT_NEAR(score.follow.travelled_m, score.travelled_m, 1e-5);
+  EXPECT_NEAR(score.follow.travelled_m / score.follow.nominal_m, 1.0, 0.2);
+  EXPECT_TRUE(score.follow.follows) << score.follow.verdict;
+  EXPECT_GT(score.follow.mean_deviation_m, 0.1);
   // No completed turn: null, not a perfect 0.
   ControllerScore none = score;
   none.responsiveness.completed = 0;
@@ -149,6 +160,7 @@ Table1Run scored(const std::string& d, const std::string& c, const std::string& 
   run.score.responsiveness.turns = 4;
   run.score.responsiveness.completed = 3;
   run.score.responsiveness.not_completed = 1;
+  run.score.follow.follows = true;
   return run;
 }
 
@@ -172,7 +184,7 @@ TEST(Table1, MeanAndStdOverSeedsInEveryFormat) {
   const std::string csv = table1_csv(t);
   EXPECT_NE(csv.find("Original,mann,walk,2,0,0.011,"), std::string::npos) << csv;
   const std::string json = table1_json(t);
-  EXPECT_NE(json.find("\"format_version\": 1"), std::string::npos);
+  EXPECT_NE(json.find("\"format_version\": 2"), std::string::npos);
   EXPECT_NE(json.find("\"seeds\": [1, 2]"), std::string::npos);
   // A failed run leaves its cell short, is listed, and the table is incomplete.
   t.runs[3].ok = false;

@@ -81,3 +81,49 @@ TEST(FootSkating, ProceduralCaptureSkatesLittle) {
 
 }  // namespace
 }  // namespace trajaug
+
+namespace trajaug {
+namespace {
+
+// The Xia captures (real mocap, CMU skeleton, ../shared/reference/xia-bvh),
+// imported mirrored at 60 Hz with the cmu profile, which calibrates its
+// thresholds from the source (calibrate_contact_thresholds): foot skating
+// falls from the hand-set 3.5 / 10 cm's 0.064 m/frame (most swing frames
+// counted as contacts) to the level of real capture, and stays well above a
+// planted-only score.
+TEST(FootSkating, XiaCalibratedThresholdsSkateLikeRealCapture) {
+  std::vector<std::string> paths;
+  for (const char* stem : {"angry_13_000", "neutral_01_000", "old_13_000"}) {
+    paths.push_back(std::string(TRAJAUG_SHARED_DIR) + "/reference/xia-bvh/" + stem + ".bvh");
+  }
+  ImportOptions o;
+  o.fps = 60.0f;
+  o.mirror = true;
+  MotionDatabase db = import_bvh(paths, SkeletonProfile::load("cmu"), o);
+  const double calibrated = foot_skating(db).metres_per_frame_30hz;
+  MotionDatabase hand = db;
+  for (ContactJoint& c : hand.skeleton.roles.contacts) c.height_threshold_m = c.detect ? 0.035f : 0.10f;
+  const double hand_set = foot_skating(hand).metres_per_frame_30hz;
+  RecordProperty("fs_hand_set", std::to_string(hand_set));
+  RecordProperty("fs_calibrated", std::to_string(calibrated));
+  EXPECT_NEAR(hand_set, 0.064, 0.003);  // the measurement
+  EXPECT_LT(calibrated, hand_set / 3.0);
+  EXPECT_LT(calibrated, 0.02);   // at most the paper's worst controller (0.019)
+  EXPECT_GT(calibrated, 0.002);  // real capture still slides at heel strike and toe off
+}
+
+// lafan1 keeps the paper's thresholds exactly, whatever the source.
+TEST(FootSkating, Lafan1ImportKeepsThePapersThresholds) {
+  SynthOptions so;
+  so.minutes = 0.25;
+  so.standing_take_s = 3.0;
+  const MotionDatabase db = capture_database(generate_capture(so), ImportOptions{});
+  ASSERT_EQ(db.skeleton.roles.contacts.size(), 4u);
+  for (const ContactJoint& c : db.skeleton.roles.contacts) {
+    EXPECT_EQ(c.height_threshold_m, c.detect ? 0.022f : 0.087f) << db.skeleton.names[c.joint];
+  }
+  EXPECT_EQ(contact_thresholds_text(db.skeleton), "LeftToe 2.2 cm, RightToe 2.2 cm, LeftFoot 8.7 cm, RightFoot 8.7 cm");
+}
+
+}  // namespace
+}  // namespace trajaug

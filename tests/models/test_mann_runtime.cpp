@@ -13,6 +13,7 @@
 #include "motion/progress.h"
 #include "motion/random.h"
 #include "motion/synth/synth_capture.h"
+#include "motion/yaml_config.h"
 
 namespace trajaug {
 namespace {
@@ -85,6 +86,7 @@ MannNet random_net(const MannLayout& l, const MotionDatabase& db, int hidden) {
   n.g_std = Eigen::VectorXf::Ones(l.g_size());
   n.y_mean = Eigen::VectorXf::Zero(l.y_size());
   n.y_std = Eigen::VectorXf::Constant(l.y_size(), 0.01f);
+  n.gait_amplitude.assign(static_cast<size_t>(MannLayout::kGaitClasses) * l.channels, 1.0f);
   return n;
 }
 
@@ -217,6 +219,118 @@ TEST(MannController, StaysFiniteAndBoundedUnderRecordedSteering) {
   Pose wrong;
   wrong.positions.assign(3, Vec3::Zero());
   EXPECT_THROW(mann.reset(wrong), Error);
+}
+
+// A net that has collapsed to a fixed point of its phase output, as the
+// undertrained nets of issue 11 did under autoregression: whatever its input,
+// it predicts the same manifold (phase 0 at the idle amplitude 0.3) and a
+// frequency of 1.5 Hz. The run-time phase must still advance at the predicted
+// frequency, and the amplitude must not sit at the idle level while walking.
+MannNet stalled_net(const MotionDatabase& db, const MannLayout& l) {
+  MannNet n = random_net(l, db, 16);
+  for (int c = 0; c < l.channels; ++c) {
+    const int m = l.y_phase() + 2 * c, f = l.y_phase() + 2 * l.channels + c;
+    n.y_mean[m] = 0.0f;
+    n.y_mean[m + 1] = 0.3f;
+    n.y_mean[f] = 1.5f;
+    n.y_std[m] = n.y_std[m + 1] = n.y_std[f] = 1e-6f;
+  }
+  for (int k = 0; k < MannLayout::kGaitClasses; ++k) {
+    for (int c = 0; c < l.channels; ++c) n.gait_amplitude[static_cast<size_t>(k) * l.channels + c] = k < 2 ? 0.3f : 1.0f;
+  }
+  return n;
+}
+
+ControlInput walk_forward() {
+  ControlInput in;
+  in.stick = Vec3(0.0f, 0.0f, 1.0f);
+  in.gait = ControlGait::kWalk;
+  return in;
+}
+
+// Mean phase advance per frame (cycles) of channel 0 over `frames` steps.
+double mean_advance(MannController& mann, const ControlInput& in, int frames) {
+  double total = 0.0;
+  float last = mann.phases()[0];
+  for (int k = 0; k < frames; ++k) {
+    mann.step(in);
+    double d = mann.phases()[0] - last;
+    d -= std::floor(d + 0.5);
+    total += d;
+    last = mann.phases()[0];
+  }
+  return total / frames;
+}
+
+TEST(MannController, PhaseIntegratesThePredictedFrequencyWhenThePredictedPhaseStalls) {
+  const MotionDatabase& db = phased();
+  MannLayout l;
+  l.bones = db.num_bones;
+  l.channels = 2;
+  l.contacts = db.num_contacts();
+  const MannNet n = stalled_net(db, l);
+  const double want = 1.5 / db.fps;  // cycles per frame
+  MannController mann(n, MannControllerOptions{});
+  const double fixed = mean_advance(mann, walk_forward(), 600);
+  // The weak pull toward the (stalled) predicted angle slows it a little, never stops it.
+  EXPECT_GT(fixed, 0.8 * want);
+  EXPECT_LT(fixed, 1.02 * want);
+  EXPECT_NEAR(mann.frequencies()[0], 1.5f, 1e-3f);
+  // The old update (the predicted angle as it is) stalls: the bug this guards.
+  MannControllerOptions old;
+  old.phase_pull_s = 0.0f;
+  MannController stalled(n, old);
+  EXPECT_LT(std::abs(mean_advance(stalled, walk_forward(), 600)), 1e-4);
+}
+
+TEST(MannController, AmplitudeStaysAtTheMovingLevelWhileTheStickAsksToMove) {
+  const MotionDatabase& db = phased();
+  MannLayout l;
+  l.bones = db.num_bones;
+  l.channels = 2;
+  l.contacts = db.num_contacts();
+  const MannNet n = stalled_net(db, l);
+  MannController mann(n, MannControllerOptions{});
+  for (int k = 0; k < 120; ++k) mann.step(walk_forward());
+  for (float a : mann.amplitudes()) EXPECT_NEAR(a, 0.8f, 1e-4f);  // the floor: 0.8 x the walk amplitude 1.0
+  ControlInput idle;
+  for (int k = 0; k < 120; ++k) mann.step(idle);
+  for (float a : mann.amplitudes()) EXPECT_NEAR(a, 0.3f, 1e-3f);  // standing: the prediction, low-passed
+  MannControllerOptions none;
+  none.moving_amplitude_floor = 0.0f;
+  MannController collapsed(n, none);
+  for (int k = 0; k < 120; ++k) collapsed.step(walk_forward());
+  for (float a : collapsed.amplitudes()) EXPECT_NEAR(a, 0.3f, 1e-3f);  // without the floor: the idle attractor
+  MannControllerOptions bad;
+  bad.phase_pull_s = -1.0f;
+  EXPECT_THROW(MannController(n, bad), Error);
+}
+
+TEST(MannController, OptionsFromTheConfigSection) {
+  const MannControllerOptions o = MannControllerOptions::from_yaml(
+      YamlMap::load_string("phase_pull_s: 0\nmoving_amplitude_floor: 0.5\n", "t.yaml"), MannControllerOptions{});
+  EXPECT_EQ(o.phase_pull_s, 0.0f);
+  EXPECT_EQ(o.moving_amplitude_floor, 0.5f);
+  EXPECT_EQ(o.amplitude_smoothing_s, MannControllerOptions{}.amplitude_smoothing_s);
+  EXPECT_THROW(MannControllerOptions::from_yaml(YamlMap::load_string("phase_pul_s: 1\n", "t.yaml"), {}), Error);
+  EXPECT_THROW(MannControllerOptions::from_yaml(YamlMap::load_string("moving_amplitude_floor: -1\n", "t.yaml"), {}), Error);
+}
+
+TEST(MannNet, RefusesGaitAmplitudesThatDoNotFitTheLayout) {
+  const MotionDatabase& db = phased();
+  MannLayout l;
+  l.bones = db.num_bones;
+  l.channels = 2;
+  l.contacts = db.num_contacts();
+  MannNet n = random_net(l, db, 8);
+  n.gait_amplitude.pop_back();
+  EXPECT_THROW(n.validate(), Error);
+  n.gait_amplitude.push_back(-1.0f);
+  EXPECT_THROW(n.validate(), Error);
+  const std::vector<float> a = mann_gait_amplitudes(db);
+  ASSERT_EQ(a.size(), 12u);
+  EXPECT_NEAR(a[0 * 2], 0.05f, 1e-5f);  // idle forward: the made-up idle amplitude
+  EXPECT_NEAR(a[2 * 2], 1.0f, 1e-5f);   // walk forward
 }
 
 }  // namespace

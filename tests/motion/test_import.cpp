@@ -24,6 +24,7 @@
 #include "motion/error.h"
 #include "motion/skeleton.h"
 #include "motion/skeleton_profile.h"
+#include "motion/yaml_config.h"
 
 namespace trajaug {
 namespace {
@@ -579,6 +580,211 @@ TEST(Skeleton, AddAndDropRootBoneAreInverses) {
   EXPECT_EQ(back.roles.left_toe, cap.roles.left_toe);
   ASSERT_EQ(back.roles.contacts.size(), cap.roles.contacts.size());
   EXPECT_EQ(back.roles.contacts[0].joint, cap.roles.contacts[0].joint);
+}
+
+}  // namespace
+}  // namespace trajaug
+
+// ---------------------------------------------------------------------------
+// Foot-skating thresholds (Eq. 5) set at import: the profile's height_m, or
+// calibrated from the source (calibrate_contact_thresholds).
+
+namespace trajaug {
+namespace {
+
+// A walker with a floor `floor_m` above y = 0: toes planted at the floor (+ 0..4
+// mm of slow wobble), heel joints `heel_m` above it; each foot stands 0.6 s and
+// swings 0.4 s (lifted up to `lift_m`, moving ~2.5 m/s), the feet half a cycle
+// apart.
+struct Walker {
+  Skeleton skeleton;
+  Clip clip;
+};
+
+Walker synthetic_walker(float floor_m, float heel_m, float lift_m = 0.2f) {
+  Walker w;
+  Skeleton& s = w.skeleton;
+  s.names = {"Hips", "LeftFoot", "LeftToe", "RightFoot", "RightToe"};
+  s.parents = {-1, 0, 0, 0, 0};
+  s.offsets = {Vec3::Zero(), Vec3(0.1f, -0.85f, 0.0f), Vec3(0.1f, -0.9f, 0.15f), Vec3(-0.1f, -0.85f, 0.0f),
+               Vec3(-0.1f, -0.9f, 0.15f)};
+  const float fps = 60.0f, speed = 1.0f, period = 1.0f, stance = 0.6f;
+  const int n = 600;
+  Clip& c = w.clip;
+  c.name = "walker";
+  c.fps = fps;
+  c.resize(n, 5);
+  for (int f = 0; f < n; ++f) {
+    const float t = f / fps;
+    const Vec3 hips(0.0f, floor_m + 0.9f, speed * t);
+    c.pos(f, 0) = hips;
+    for (int side = 0; side < 2; ++side) {
+      const float phase = std::fmod(t + side * 0.5f * period, period);  // 0..stance: planted
+      const int cycle = static_cast<int>(std::floor((t + side * 0.5f * period) / period));
+      const float plant_z = speed * (cycle * period - side * 0.5f * period) + 0.5f;  // where this stance stands
+      float z = plant_z, lift = 0.0f;
+      if (phase >= stance) {
+        const float u = (phase - stance) / (period - stance);
+        z = plant_z + speed * period * u * u * (3.0f - 2.0f * u);
+        lift = lift_m * std::sin(3.14159265f * u);
+      }
+      const float wobble = 0.002f * (1.0f + std::sin(2.0f * 3.14159265f * f / 37.0f));
+      const float x = side == 0 ? 0.1f : -0.1f;
+      const Vec3 heel(x, floor_m + heel_m + wobble + lift, z);
+      const Vec3 toe(x, floor_m + wobble + lift, z + 0.15f);
+      c.pos(f, 1 + 2 * side) = heel - hips;  // rotations are identity: local = world - hips
+      c.pos(f, 2 + 2 * side) = toe - hips;
+    }
+  }
+  return w;
+}
+
+SkeletonProfile walker_profile(const std::string& thresholds_yaml) {
+  const std::string yaml =
+      "name: walker\nunits_to_m: 1\n"
+      "roles: {hips: Hips, root_position: Hips, root_direction: Hips, root_direction_axis: [0, 0, 1], "
+      "left_foot: LeftFoot, right_foot: RightFoot, left_toe: LeftToe, right_toe: RightToe}\n"
+      "mirror: {prefixes: [Left, Right]}\n" +
+      thresholds_yaml;
+  return SkeletonProfile::from_yaml(YamlMap::load_string(yaml, "walker profile"));
+}
+
+const char* const kWalkerContacts =
+    "contacts:\n"
+    "  - {joint: LeftToe, height_m: 0.03, detect: true}\n"
+    "  - {joint: RightToe, height_m: 0.03, detect: true}\n"
+    "  - {joint: LeftFoot, height_m: 0.09}\n"
+    "  - {joint: RightFoot, height_m: 0.09}\n";
+
+MotionDatabase import_walker(const Walker& w, const SkeletonProfile& p) {
+  Skeleton s = w.skeleton;
+  p.apply(s);
+  ImportOptions o;
+  o.fps = 60.0f;
+  return build_database(s, p, {w.clip}, o);
+}
+
+// A known floor offset and a known planted heel height are recovered.
+TEST(ContactThresholds, CalibrationRecoversFloorAndPlantedHeight) {
+  const float floor_m = 0.05f, heel_m = 0.06f;
+  const Walker w = synthetic_walker(floor_m, heel_m);
+  const SkeletonProfile p = walker_profile(std::string("contact_thresholds: calibrate\n") + kWalkerContacts);
+  MotionDatabase db = import_walker(w, p);
+  const ContactThresholdReport r = calibrate_contact_thresholds(db, p);
+  ASSERT_TRUE(r.calibrate);
+  ASSERT_TRUE(r.has_floor);
+  EXPECT_NEAR(r.floor_m, floor_m, 0.002f);
+  ASSERT_EQ(r.joints.size(), 4u);
+  for (int k = 0; k < 4; ++k) {
+    const ContactThreshold& t = r.joints[k];
+    const float planted_above = k < 2 ? 0.0f : heel_m;
+    EXPECT_TRUE(t.calibrated) << t.name;
+    EXPECT_GT(t.planted_frames, 400) << t.name;  // 0.6 s of every 1 s, both feet pooled
+    // The 95th percentile of the planted heights: the planted height plus most of the 4 mm wobble.
+    EXPECT_NEAR(t.planted_m - r.floor_m, planted_above + 0.004f, 0.003f) << t.name;
+    // The swinging foot stays well above it: the full margin.
+    ASSERT_TRUE(t.has_swing) << t.name;
+    EXPECT_GT(t.swing_low_m - t.planted_m, 2.0f * p.contact_calibration.margin_m) << t.name;
+    EXPECT_FLOAT_EQ(t.threshold_m, t.planted_m + p.contact_calibration.margin_m) << t.name;
+    // Import stored exactly these (the report is reproducible from the database).
+    EXPECT_EQ(db.skeleton.roles.contacts[k].height_threshold_m, t.threshold_m) << t.name;
+  }
+  // Pooled with the mirror twin: left and right get one threshold.
+  EXPECT_EQ(r.joints[0].threshold_m, r.joints[1].threshold_m);
+  EXPECT_EQ(r.joints[2].threshold_m, r.joints[3].threshold_m);
+  EXPECT_TRUE(has(r.summary(), "floor 5.0 cm")) << r.summary();
+}
+
+// A swinging foot that skims the ground (lifted 3 cm at most) caps the margin at
+// half the gap between the planted heights and its lowest swinging heights.
+TEST(ContactThresholds, LowSwingCapsTheMargin) {
+  const Walker w = synthetic_walker(0.05f, 0.06f, 0.03f);
+  const SkeletonProfile p = walker_profile(std::string("contact_thresholds: calibrate\n") + kWalkerContacts);
+  MotionDatabase db = import_walker(w, p);
+  const ContactThresholdReport r = calibrate_contact_thresholds(db, p);
+  const ContactThreshold& toe = r.joints[0];
+  ASSERT_TRUE(toe.calibrated && toe.has_swing);
+  const float gap = toe.swing_low_m - toe.planted_m;
+  EXPECT_GT(gap, 0.0f);
+  EXPECT_LT(gap, 2.0f * p.contact_calibration.margin_m);
+  EXPECT_FLOAT_EQ(toe.threshold_m, toe.planted_m + 0.5f * gap);
+  EXPECT_TRUE(has(r.summary(), "swinging down to")) << r.summary();
+}
+
+// contact_thresholds: profile (the default) keeps height_m exactly.
+TEST(ContactThresholds, ProfileValuesAreKeptExactly) {
+  const Walker w = synthetic_walker(0.05f, 0.06f);
+  const SkeletonProfile p = walker_profile(kWalkerContacts);
+  EXPECT_EQ(p.contact_thresholds, ContactThresholdSource::kProfile);
+  const MotionDatabase db = import_walker(w, p);
+  EXPECT_EQ(db.skeleton.roles.contacts[0].height_threshold_m, 0.03f);
+  EXPECT_EQ(db.skeleton.roles.contacts[2].height_threshold_m, 0.09f);
+  // LaFAN1 keeps the paper's 2.2 / 8.7 cm; cmu calibrates.
+  const SkeletonProfile lafan = SkeletonProfile::load("lafan1");
+  EXPECT_EQ(lafan.contact_thresholds, ContactThresholdSource::kProfile);
+  ASSERT_EQ(lafan.contacts.size(), 4u);
+  EXPECT_EQ(lafan.contacts[0].height_m, 0.022f);
+  EXPECT_EQ(lafan.contacts[1].height_m, 0.022f);
+  EXPECT_EQ(lafan.contacts[2].height_m, 0.087f);
+  EXPECT_EQ(lafan.contacts[3].height_m, 0.087f);
+  EXPECT_EQ(SkeletonProfile::load("cmu").contact_thresholds, ContactThresholdSource::kCalibrate);
+}
+
+// Too few planted frames: the profile's height_m, or an error naming the joint.
+TEST(ContactThresholds, TooFewPlantedFramesFallBackOrFail) {
+  const Walker w = synthetic_walker(0.05f, 0.06f);
+  const std::string many = "contact_thresholds: calibrate\ncontact_calibration: {min_planted_frames: 100000}\n";
+  const SkeletonProfile p = walker_profile(many + kWalkerContacts);
+  const MotionDatabase db = import_walker(w, p);
+  EXPECT_EQ(db.skeleton.roles.contacts[0].height_threshold_m, 0.03f);
+  EXPECT_EQ(db.skeleton.roles.contacts[3].height_threshold_m, 0.09f);
+  const SkeletonProfile bare = walker_profile(many +
+                                              "contacts:\n  - {joint: LeftToe, detect: true}\n"
+                                              "  - {joint: RightToe, detect: true}\n");
+  const std::string msg = error_of([&] { import_walker(w, bare); });
+  EXPECT_TRUE(has(msg, "walker") && has(msg, "LeftToe") && has(msg, "height_m")) << msg;
+}
+
+// A floor far below y = 0 cannot give a threshold the database can store.
+TEST(ContactThresholds, FloorBelowTheOriginIsRefused) {
+  const Walker w = synthetic_walker(-0.10f, 0.06f);
+  const SkeletonProfile p = walker_profile(std::string("contact_thresholds: calibrate\n") + kWalkerContacts);
+  const std::string msg = error_of([&] { import_walker(w, p); });
+  EXPECT_TRUE(has(msg, "below y = 0") && has(msg, "LeftToe")) << msg;
+}
+
+TEST(ContactThresholds, ProfileKeysAreChecked) {
+  std::string msg = error_of([] { walker_profile(std::string("contact_thresholds: measure\n") + kWalkerContacts); });
+  EXPECT_TRUE(has(msg, "contact_thresholds") && has(msg, "calibrate") && has(msg, "'measure'")) << msg;
+  msg = error_of([] {
+    walker_profile(std::string("contact_calibration: {margin_m: 0.02}\n") + kWalkerContacts);
+  });
+  EXPECT_TRUE(has(msg, "contact_calibration")) << msg;
+  msg = error_of([] { walker_profile("contacts:\n  - {joint: LeftToe, detect: true}\n"); });
+  EXPECT_TRUE(has(msg, "height_m")) << msg;  // required unless calibrating
+}
+
+// The Xia captures (real mocap, CMU skeleton): calibrated thresholds sit just
+// above the planted feet, far below the old hand-set 3.5 / 10 cm, and are the
+// same for left and right (the import is mirrored and pooled).
+TEST(ContactThresholds, XiaThresholdsFitThePlantedFeet) {
+  MotionDatabase db = xia_database();
+  const ContactThresholdReport r = calibrate_contact_thresholds(db, SkeletonProfile::load("cmu"));
+  RecordProperty("summary", r.summary());
+  ASSERT_TRUE(r.has_floor);
+  EXPECT_GT(r.floor_m, -0.03f);
+  EXPECT_LT(r.floor_m, 0.01f);
+  ASSERT_EQ(r.joints.size(), 4u);
+  for (const ContactThreshold& t : r.joints) EXPECT_TRUE(t.calibrated) << t.name;
+  EXPECT_EQ(r.joints[0].threshold_m, r.joints[1].threshold_m);
+  EXPECT_EQ(r.joints[2].threshold_m, r.joints[3].threshold_m);
+  EXPECT_GT(r.joints[0].threshold_m, 0.005f);
+  EXPECT_LT(r.joints[0].threshold_m, 0.03f);
+  EXPECT_GT(r.joints[2].threshold_m, 0.03f);
+  EXPECT_LT(r.joints[2].threshold_m, 0.07f);
+  for (size_t k = 0; k < 4; ++k) {
+    EXPECT_EQ(xia_database().skeleton.roles.contacts[k].height_threshold_m, r.joints[k].threshold_m);
+  }
 }
 
 }  // namespace

@@ -59,6 +59,7 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   net.skeleton_parents = db.skeleton.parents;
   net.contact_bones = db.contact_bones;
   for (int j = 0; j < db.num_bones; ++j) net.bone_lengths.push_back(j == 0 ? 0.0f : db.skeleton.offsets[j].norm());
+  net.gait_amplitude = mann_gait_amplitudes(db);
   column_stats(data.x, l.x_size(), net.x_mean, net.x_std);
   column_stats(data.g, l.g_size(), net.g_mean, net.g_std);
   column_stats(data.y, l.y_size(), net.y_mean, net.y_std);
