@@ -134,6 +134,17 @@ int database_gait_class(const MotionDatabase& db, int frame) {
   return speed * 2 + strafe;
 }
 
+int control_gait_class_as_labelled(const ControlInput& in, float forward_within_deg) {
+  if (in.gait == ControlGait::kIdle) return 0;
+  int strafe = 0;
+  if (in.style == ControlStyle::kStrafe && in.stick.norm() > 1e-6f) {
+    const Vec3& f = in.facing;
+    const float angle = std::abs(std::atan2(f.cross(in.stick).y(), f.dot(in.stick))) * 57.29577951f;
+    strafe = angle > forward_within_deg ? 1 : 0;
+  }
+  return static_cast<int>(in.gait) * 2 + strafe;
+}
+
 std::vector<float> compute_raw_features(const MotionDatabase& db, const FeatureSchema& schema) {
   const int dims = schema.dims();
   const int nb = db.num_bones;

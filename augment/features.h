@@ -79,4 +79,12 @@ void store_feature_normalisation(MotionDatabase& db, const FeatureSchema& schema
 // gait speed x (forward | strafe = sideways or backward).
 int database_gait_class(const MotionDatabase& db, int frame);
 
+// The class database_gait_class would give the motion `input` asks for, so a
+// learned controller is fed labels that mean what its training labels meant:
+// the speed from the control's gait; "strafe" only when the stick points more
+// than `forward_within_deg` away from the held facing (a strafe-style stick
+// straight ahead moves forward, and the data labels that forward); idle is
+// always class 0 (the data labels standing forward).
+int control_gait_class_as_labelled(const ControlInput& input, float forward_within_deg = 45.0f);
+
 }  // namespace trajaug

@@ -153,14 +153,15 @@ FollowScore follow_score(const ControllerRecording& run, const Skeleton& skeleto
       }
     }
     if (!why.empty()) {
-      ++s.frames_out_of_range;
-      if (!s.diverged) {
-        s.diverged = true;
-        s.diverged_frame = f;
+      if (s.frames_out_of_range++ == 0) {
+        s.first_out_of_range_frame = f;
         s.diverged_reason = fmt::format("frame {}: {}", f, why);
       }
     }
   }
+  // A few frames of a limb past the data's extremes is an overshoot; 0.25 s
+  // of them in all is a divergence.
+  s.diverged = s.frames_out_of_range >= window_frames(o.diverged_min_s, run.fps);
   std::vector<std::string> reasons;
   const double ratio = s.nominal_m > 0.0 ? s.travelled_m / s.nominal_m : (s.travelled_m > 0.5 ? INFINITY : 1.0);
   if (!(std::abs(ratio - 1.0) <= o.travel_tolerance)) {

@@ -18,10 +18,12 @@
 //     small speed difference over a minute-long set: motion matching on the
 //     procedural capture walks 11% slower than the springs ask and drifts
 //     6 m from them, while going exactly where the stick says), and
-//   * it did not diverge: no frame has a joint (in the root's ground frame)
-//     more than `pose_margin_m` outside the box the training data's poses span,
-//     and no 0.25 s window moves the root faster than `speed_factor` times the
-//     training data's fastest 0.25 s window.
+//   * it did not diverge: a frame is out of range when a joint (in the root's
+//     ground frame) is more than `pose_margin_m` outside the box the training
+//     data's poses span, or the root moved faster over the last 0.25 s than
+//     `speed_factor` times the training data's fastest 0.25 s; the run
+//     diverged when its out-of-range frames add up to `diverged_min_s`
+//     (0.25 s: a limb overshooting for a few frames is not a divergence).
 // A non-finite pose is an error of run_controller before any of this.
 
 #include <string>
@@ -43,6 +45,7 @@ struct FollowOptions {
   double pose_margin_m = 0.3;          // beyond the data's per-joint box: diverged
   double speed_factor = 1.5;           // x the data's top 0.25 s root speed: diverged
   double speed_window_s = 0.25;
+  double diverged_min_s = 0.25;        // out-of-range frames, in all, that make a divergence
   double anchor_s = 2.0;               // the re-anchored simulation's horizon
 };
 
@@ -76,8 +79,8 @@ struct FollowScore {
   double nominal_m = 0.0, travelled_m = 0.0;            // ground path lengths
   double mean_deviation_m = 0.0, p95_deviation_m = 0.0;  // root vs the re-anchored simulation's, same frame
   bool diverged = false;
-  int diverged_frame = -1;         // the first such frame
-  std::string diverged_reason;     // which joint or the speed, with the numbers
+  int first_out_of_range_frame = -1;         // the first out-of-range frame (also when not diverged)
+  std::string diverged_reason;     // its joint or speed, with the numbers
   int frames_out_of_range = 0;     // frames with a joint beyond the margin or the speed beyond the limit
   bool follows = false;
   std::string verdict;             // "follows", or every reason it does not, joined by "; "

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "augment/features.h"
 #include "models/mann_dataset.h"
 #include "motion/error.h"
 #include "motion/yaml_config.h"
@@ -14,10 +15,19 @@ constexpr int kHistory = MannLayout::kPast * MannLayout::kTrajectoryStride;  // 
 constexpr int kPhaseHistory = MannLayout::kPast * MannLayout::kPhaseStride;  // 12 frames
 }  // namespace
 
+float mann_phase_update(float phase, float predicted, float frequency_hz, float dt, float pull) {
+  const float advanced = phase + frequency_hz * dt;
+  float d = predicted - advanced;
+  d -= std::round(d);  // [-0.5, 0.5]: the shorter way round
+  const float p = advanced + pull * d;
+  return p - std::floor(p);
+}
+
 MannControllerOptions MannControllerOptions::from_yaml(const YamlMap& m, MannControllerOptions d) {
-  m.expect_keys({"phase_pull_s", "amplitude_smoothing_s", "moving_amplitude_floor", "trajectory_bias", "clamp_sigmas"});
+  m.expect_keys({"phase_pull_halflife_s", "amplitude_smoothing_s", "moving_amplitude_floor", "trajectory_bias",
+                 "clamp_sigmas"});
   auto f = [&](const char* key, float def, double lo, double hi) { return static_cast<float>(m.number(key, def, lo, hi)); };
-  d.phase_pull_s = f("phase_pull_s", d.phase_pull_s, 0.0, 100.0);
+  d.phase_pull_halflife_s = f("phase_pull_halflife_s", d.phase_pull_halflife_s, 0.0, 100.0);
   d.amplitude_smoothing_s = f("amplitude_smoothing_s", d.amplitude_smoothing_s, 0.0, 10.0);
   d.moving_amplitude_floor = f("moving_amplitude_floor", d.moving_amplitude_floor, 0.0, 2.0);
   d.trajectory_bias = f("trajectory_bias", d.trajectory_bias, 0.1, 20.0);
@@ -45,10 +55,10 @@ MannController::MannController(const MannNet& net, const MannControllerOptions& 
     const int i = l.y_phase() + 2 * l.channels + c;
     max_frequency_.push_back(std::max(0.0f, net_.y_mean[i] + 4.0f * net_.y_std[i]));
   }
-  if (!(options_.phase_pull_s >= 0.0f) || !(options_.amplitude_smoothing_s >= 0.0f) ||
+  if (!(options_.phase_pull_halflife_s >= 0.0f) || !(options_.amplitude_smoothing_s >= 0.0f) ||
       !(options_.moving_amplitude_floor >= 0.0f)) {
-    fail("mann: phase_pull_s {}, amplitude_smoothing_s {}, moving_amplitude_floor {}: expected >= 0",
-         options_.phase_pull_s, options_.amplitude_smoothing_s, options_.moving_amplitude_floor);
+    fail("mann: phase_pull_halflife_s {}, amplitude_smoothing_s {}, moving_amplitude_floor {}: expected >= 0",
+         options_.phase_pull_halflife_s, options_.amplitude_smoothing_s, options_.moving_amplitude_floor);
   }
   Pose rest = out_;
   reset(rest);
@@ -105,7 +115,10 @@ const Pose& MannController::step(const ControlInput& input) {
   in_.traj_pos[cur] = Vec3::Zero();
   in_.traj_dir[cur] = Vec3::UnitZ();
   in_.traj_vel[cur] = inv * root_vel_;
-  in_.traj_gait[cur] = input.gait_class();
+  // The class the training labels would give this motion (a strafe-style stick
+  // straight ahead is forward motion; idle is always class 0).
+  const int gait = control_gait_class_as_labelled(input);
+  in_.traj_gait[cur] = gait;
   // Future: the network's last prediction blended toward the user's.
   for (int j = 1; j <= MannLayout::kPast; ++j) {
     const Vec3 p = inv * (desired_pos_[2 * j - 1] - root_pos_);
@@ -117,7 +130,7 @@ const Pose& MannController::step(const ControlInput& input) {
     Vec3 dir = (1.0f - a) * predicted_.traj_dir[j - 1] + a * Vec3(d.x(), 0.0f, d.z());
     in_.traj_dir[k] = dir.norm() > 1e-6f ? dir.normalized() : Vec3::UnitZ();
     in_.traj_vel[k] = (1.0f - a) * predicted_.traj_vel[j - 1] + a * Vec3(v.x(), 0.0f, v.z());
-    in_.traj_gait[k] = input.gait_class();
+    in_.traj_gait[k] = gait;
   }
   in_.pose = pose_;
   // Gating: past manifold from the history, the future extrapolated.
@@ -146,7 +159,7 @@ const Pose& MannController::step(const ControlInput& input) {
 
   // History, then the root's motion to the next frame.
   history_.pop_front();
-  history_.push_back(RootSample{root_pos_, root_rot_ * Vec3::UnitZ(), root_vel_, input.gait_class()});
+  history_.push_back(RootSample{root_pos_, root_rot_ * Vec3::UnitZ(), root_vel_, gait});
   std::vector<float> m(2 * C);
   extrapolate_manifold(phase_.data(), frequency_.data(), amplitude_.data(), C, 0.0f, m.data());
   phase_history_.pop_front();
@@ -156,20 +169,15 @@ const Pose& MannController::step(const ControlInput& input) {
   root_vel_ = step_world * fps;
   root_rot_ = (quat_yaw(predicted_.dyaw) * root_rot_).normalized();
   // The phase update (DESIGN.md "MANN at run time"): integrate the predicted
-  // frequency, pull weakly toward the predicted angle along the shorter arc.
-  // A time constant of 0 gives weight 1: the predicted angle as it is.
-  const float pull = options_.phase_pull_s > 0.0f ? 1.0f - std::exp(-dt / options_.phase_pull_s) : 1.0f;
+  // frequency, then pull toward the predicted angle along the shorter arc.
+  // A half-life of 0 gives weight 1: the predicted angle as it is.
+  const float pull = options_.phase_pull_halflife_s > 0.0f ? 1.0f - std::exp2(-dt / options_.phase_pull_halflife_s) : 1.0f;
   const float smooth = options_.amplitude_smoothing_s > 0.0f ? 1.0f - std::exp(-dt / options_.amplitude_smoothing_s) : 1.0f;
   const bool moving = input.gait != ControlGait::kIdle && input.stick.norm() >= 0.1f;
-  const int gait = input.gait_class();
   for (int c = 0; c < C; ++c) {
     const float s = predicted_.manifold[2 * c], co = predicted_.manifold[2 * c + 1];
     const float f = std::clamp(predicted_.frequency[c], 0.0f, max_frequency_[c]);
-    const float advanced = phase_[c] + f * dt;
-    float d = std::atan2(s, co) / 6.2831853f - advanced;
-    d -= std::round(d);  // [-0.5, 0.5]: the shorter way round
-    const float p = advanced + pull * d;
-    phase_[c] = p - std::floor(p);
+    phase_[c] = mann_phase_update(phase_[c], std::atan2(s, co) / 6.2831853f, f, dt, pull);
     frequency_[c] = f;
     amplitude_[c] += smooth * (std::hypot(s, co) - amplitude_[c]);
     if (moving) {

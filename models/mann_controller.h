@@ -25,19 +25,21 @@ class YamlMap;
 struct MannControllerOptions {
   SimulationOptions simulation;
   // Future sample j of 6 takes (1 - (1 - j/6)^bias) of the user's trajectory.
-  float trajectory_bias = 2.0f;
+  float trajectory_bias = 5.0f;
   // Outputs are clamped to the training data's mean +- this many std before
   // they are fed back: an autoregressive net that drifts off the data would
   // otherwise run away (an undertrained one reached NaN in ~3000 frames).
   float clamp_sigmas = 10.0f;
   // The phase of each channel integrates the predicted frequency every frame
-  // (phi += f dt, f clamped to [0, the training data's mean + 4 std]) and is
-  // pulled toward the angle of the predicted manifold with this time constant
-  // (s): weakly, because at 60 Hz the true advance (0.02-0.03 cycles per
-  // frame) is below the net's manifold error, and a phase taken straight from
-  // the prediction stalls (DESIGN.md "MANN at run time"; docs/DECISIONS.md).
-  // 0 takes the predicted angle as it is (the behaviour before the fix).
-  float phase_pull_s = 1.0f;
+  // (phi += f dt, f clamped to [0, the training data's mean + 4 std]) and then
+  // moves toward the angle of the predicted manifold: the gap halves every
+  // `phase_pull_halflife_s` (default 1/60 s: half-way per 60 Hz frame, the
+  // blend DeepPhase's controllers use). Taking the predicted angle as it is
+  // (0: the behaviour before issue 11) stalls at 60 Hz, where the true advance
+  // (0.02-0.03 cycles per frame) is below the net's manifold error; a much
+  // weaker pull lets phase and pose drift apart and the Original MANN diverged
+  // on strafe and recorded-run (docs/DECISIONS.md has the measurements).
+  float phase_pull_halflife_s = 1.0f / 60.0f;
   // The amplitude follows the predicted one through a low-pass with this time
   // constant (s).
   float amplitude_smoothing_s = 0.1f;
@@ -47,10 +49,15 @@ struct MannControllerOptions {
   // it cannot settle at the idle level; 0 disables the floor.
   float moving_amplitude_floor = 0.8f;
 
-  // Keys phase_pull_s, amplitude_smoothing_s, moving_amplitude_floor,
+  // Keys phase_pull_halflife_s, amplitude_smoothing_s, moving_amplitude_floor,
   // trajectory_bias, clamp_sigmas; `simulation` is not read here.
   static MannControllerOptions from_yaml(const YamlMap& section, MannControllerOptions defaults);
 };
+
+// One channel's run-time phase update (cycles): advance by frequency * dt,
+// then move the fraction `pull` of the shorter arc toward `predicted`.
+// Returns a phase in [0, 1).
+float mann_phase_update(float phase, float predicted, float frequency_hz, float dt, float pull);
 
 class MannController : public Controller {
  public:

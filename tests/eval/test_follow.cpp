@@ -45,8 +45,8 @@ MotionEnvelope toe_envelope() {
 }
 
 // Rides the character simulation, its velocity scaled by `gain` (1: exactly
-// the simulation's path). From frame `flail_at` on the toe swings `flail_m`
-// sideways; from `teleport_at` the root jumps 2 m every frame.
+// the simulation's path). From frame `flail_at` to `flail_until` the toe
+// swings `flail_m` sideways; from `teleport_at` the root jumps 2 m every frame.
 class SimulationRider : public Controller {
  public:
   explicit SimulationRider(float gain) : gain_(gain) {}
@@ -60,13 +60,14 @@ class SimulationRider : public Controller {
     simulate(sim_, in, SimulationOptions{}, 1.0f / 60.0f);
     out_.positions[0] += (sim_.position - before) * gain_;
     out_.rotations[0] = sim_.rotation;
-    if (flail_at >= 0 && frame_ >= flail_at) out_.positions[1] = Vec3(flail_m, -0.9f, 0.0f);
+    out_.positions[1] = Vec3(0.0f, -0.9f, 0.0f);
+    if (flail_at >= 0 && frame_ >= flail_at && frame_ < flail_until) out_.positions[1] = Vec3(flail_m, -0.9f, 0.0f);
     if (teleport_at >= 0 && frame_ >= teleport_at) out_.positions[0].x() += 2.0f;
     ++frame_;
     return out_;
   }
   float fps() const override { return 60.0f; }
-  int flail_at = -1, teleport_at = -1;
+  int flail_at = -1, flail_until = 1 << 30, teleport_at = -1;
   float flail_m = 1.0f;
 
  private:
@@ -155,7 +156,7 @@ TEST(Follow, FlagsAControllerWhosePoseOrRootDiverges) {
   const FollowScore f = score_of(flail, "walk").follow;
   EXPECT_FALSE(f.follows);
   EXPECT_TRUE(f.diverged);
-  EXPECT_EQ(f.diverged_frame, 500);
+  EXPECT_EQ(f.first_out_of_range_frame, 500);
   EXPECT_NE(f.verdict.find("Toe is 0.90 m outside"), std::string::npos) << f.verdict;
   EXPECT_EQ(f.frames_out_of_range, scripted_test_set("walk").controls.num_frames() - 500);
   // A swing inside the margin (0.3 m) is not a divergence.
@@ -163,11 +164,20 @@ TEST(Follow, FlagsAControllerWhosePoseOrRootDiverges) {
   sway.flail_at = 500;
   sway.flail_m = 0.35f;
   EXPECT_FALSE(score_of(sway, "walk").follow.diverged);
+  // Three frames of a limb far out are an overshoot, not a divergence.
+  SimulationRider blip(1.0f);
+  blip.flail_at = 500;
+  blip.flail_until = 503;
+  const FollowScore b = score_of(blip, "walk").follow;
+  EXPECT_FALSE(b.diverged);
+  EXPECT_TRUE(b.follows) << b.verdict;
+  EXPECT_EQ(b.frames_out_of_range, 3);
+  EXPECT_EQ(b.first_out_of_range_frame, 500);
   SimulationRider jump(1.0f);
   jump.teleport_at = 300;
   const FollowScore j = score_of(jump, "run").follow;
   EXPECT_TRUE(j.diverged);
-  EXPECT_EQ(j.diverged_frame, 300);
+  EXPECT_EQ(j.first_out_of_range_frame, 300);
   EXPECT_NE(j.diverged_reason.find("the root moves at"), std::string::npos) << j.diverged_reason;
 }
 
@@ -185,7 +195,7 @@ TEST(Follow, RefusesAReferenceOfAnotherSizeAndWritesJson) {
   ref.envelope = toe_envelope();
   const std::string j = score_json(score_run(rec, s, set, ref));
   EXPECT_NE(j.find("\"follow\": {\"follows\": false, \"nominal_m\": "), std::string::npos) << j;
-  EXPECT_NE(j.find("\"diverged\": false, \"diverged_frame\": null"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"diverged\": false, \"first_out_of_range_frame\": null"), std::string::npos) << j;
 }
 
 TEST(Follow, TheEnvelopeOfADatabaseHoldsItsOwnFrames) {

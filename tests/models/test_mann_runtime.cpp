@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <unistd.h>
 
+#include "augment/features.h"
 #include "augment/recorded_control.h"
 #include "models/mann.h"
 #include "models/mann_controller.h"
@@ -262,7 +263,48 @@ double mean_advance(MannController& mann, const ControlInput& in, int frames) {
   return total / frames;
 }
 
-TEST(MannController, PhaseIntegratesThePredictedFrequencyWhenThePredictedPhaseStalls) {
+// The failure of issue 11 as a model: the net's predicted phase advances at
+// only a quarter of the true rate (slope 0.25) with an error of 0.08 cycles
+// RMS per frame, against a true advance of 0.025 cycles per frame (1.5 Hz at
+// 60 Hz). Taken as it is (pull 1) the phase crawls and jitters; integrating
+// the frequency with the default half-way pull it keeps most of its rate and
+// half the jitter.
+TEST(MannPhaseUpdate, KeepsItsRateWhenThePredictionUnderAdvances) {
+  const float dt = 1.0f / 60.0f, f = 1.5f, a = f * dt;
+  auto run = [&](float pull, double* jitter) {
+    Random r(5);
+    float phase = 0.0f;
+    double total = 0.0, sq = 0.0;
+    const int n = 6000;
+    for (int k = 0; k < n; ++k) {
+      const float predicted = phase + 0.25f * a + static_cast<float>(0.08 * r.normal());
+      const float next = mann_phase_update(phase, predicted, f, dt, pull);
+      double d = next - phase;
+      d -= std::floor(d + 0.5);
+      total += d;
+      sq += (d - a) * (d - a);
+      phase = next;
+    }
+    *jitter = std::sqrt(sq / n);
+    return total / n / a;  // the rate as a fraction of the true one
+  };
+  double jitter_old = 0.0, jitter_new = 0.0;
+  const double old_rate = run(1.0f, &jitter_old);
+  const double new_rate = run(1.0f - std::exp2(-dt / MannControllerOptions{}.phase_pull_halflife_s), &jitter_new);
+  EXPECT_LT(old_rate, 0.35);   // the stall
+  EXPECT_GT(new_rate, 0.55);   // 1 - 0.5 (1 - 0.25) = 0.625
+  EXPECT_LT(jitter_new, 0.6 * jitter_old);
+  // The arithmetic: the shorter arc, the wrap into [0, 1).
+  EXPECT_NEAR(mann_phase_update(0.95f, 0.05f, 0.0f, dt, 0.5f), 0.0f, 1e-5f);
+  EXPECT_NEAR(mann_phase_update(0.9f, 0.9f, 6.0f, 0.1f, 0.0f), 0.5f, 1e-5f);
+}
+
+// A net that has collapsed to a fixed point of its phase output, as the
+// undertrained nets of issue 11 did under autoregression: whatever its input,
+// it predicts the same manifold (phase 0 at the idle amplitude 0.3) and a
+// frequency of 1.5 Hz. With a weak pull the controller's phase still advances
+// at the predicted frequency; the old update (the predicted angle) stalls.
+TEST(MannController, PhaseIntegratesThePredictedFrequency) {
   const MotionDatabase& db = phased();
   MannLayout l;
   l.bones = db.num_bones;
@@ -270,17 +312,33 @@ TEST(MannController, PhaseIntegratesThePredictedFrequencyWhenThePredictedPhaseSt
   l.contacts = db.num_contacts();
   const MannNet n = stalled_net(db, l);
   const double want = 1.5 / db.fps;  // cycles per frame
-  MannController mann(n, MannControllerOptions{});
+  MannControllerOptions weak;
+  weak.phase_pull_halflife_s = 1.0f;
+  MannController mann(n, weak);
   const double fixed = mean_advance(mann, walk_forward(), 600);
-  // The weak pull toward the (stalled) predicted angle slows it a little, never stops it.
   EXPECT_GT(fixed, 0.8 * want);
   EXPECT_LT(fixed, 1.02 * want);
   EXPECT_NEAR(mann.frequencies()[0], 1.5f, 1e-3f);
-  // The old update (the predicted angle as it is) stalls: the bug this guards.
   MannControllerOptions old;
-  old.phase_pull_s = 0.0f;
+  old.phase_pull_halflife_s = 0.0f;
   MannController stalled(n, old);
   EXPECT_LT(std::abs(mean_advance(stalled, walk_forward(), 600)), 1e-4);
+}
+
+TEST(MannController, FeedsTheGaitClassTheTrainingLabelsWouldGive) {
+  ControlInput in = walk_forward();
+  in.style = ControlStyle::kStrafe;  // facing +Z held, stick straight ahead: forward motion
+  EXPECT_EQ(control_gait_class_as_labelled(in), 2);
+  in.stick = Vec3(1.0f, 0.0f, 0.0f);  // sideways
+  EXPECT_EQ(control_gait_class_as_labelled(in), 3);
+  in.stick = Vec3(0.0f, 0.0f, -1.0f);  // backward
+  in.gait = ControlGait::kRun;
+  EXPECT_EQ(control_gait_class_as_labelled(in), 5);
+  in.gait = ControlGait::kIdle;  // the data labels standing forward
+  EXPECT_EQ(control_gait_class_as_labelled(in), 0);
+  in = walk_forward();
+  in.stick = Vec3(1.0f, 0.0f, 0.0f);  // forward style: faces where it goes
+  EXPECT_EQ(control_gait_class_as_labelled(in), 2);
 }
 
 TEST(MannController, AmplitudeStaysAtTheMovingLevelWhileTheStickAsksToMove) {
@@ -302,14 +360,14 @@ TEST(MannController, AmplitudeStaysAtTheMovingLevelWhileTheStickAsksToMove) {
   for (int k = 0; k < 120; ++k) collapsed.step(walk_forward());
   for (float a : collapsed.amplitudes()) EXPECT_NEAR(a, 0.3f, 1e-3f);  // without the floor: the idle attractor
   MannControllerOptions bad;
-  bad.phase_pull_s = -1.0f;
+  bad.phase_pull_halflife_s = -1.0f;
   EXPECT_THROW(MannController(n, bad), Error);
 }
 
 TEST(MannController, OptionsFromTheConfigSection) {
   const MannControllerOptions o = MannControllerOptions::from_yaml(
-      YamlMap::load_string("phase_pull_s: 0\nmoving_amplitude_floor: 0.5\n", "t.yaml"), MannControllerOptions{});
-  EXPECT_EQ(o.phase_pull_s, 0.0f);
+      YamlMap::load_string("phase_pull_halflife_s: 0\nmoving_amplitude_floor: 0.5\n", "t.yaml"), MannControllerOptions{});
+  EXPECT_EQ(o.phase_pull_halflife_s, 0.0f);
   EXPECT_EQ(o.moving_amplitude_floor, 0.5f);
   EXPECT_EQ(o.amplitude_smoothing_s, MannControllerOptions{}.amplitude_smoothing_s);
   EXPECT_THROW(MannControllerOptions::from_yaml(YamlMap::load_string("phase_pul_s: 1\n", "t.yaml"), {}), Error);
