@@ -112,7 +112,14 @@ TEST(Mann, TrainsAndTheControllerFollowsTheRecordedSteering) {
   const MannTrainReport r = train_mann(db, small_options(8), dir, false);
   EXPECT_LT(r.final_loss, 0.6 * r.first_loss);
   const MannNet net = read_mann(dir + "/mann.bin");
-  MannController mann(net, MannControllerOptions{});
+  // The amplitude floor off: this 8-epoch net on half a minute of capture with
+  // made-up phases is driven off its data by it (mean bone-length error 0.67
+  // with the floor, 0.02 without, measured); the floor is a run-time prop for
+  // nets that fall into the idle attractor (docs/DECISIONS.md), and this test
+  // checks that training gives a net that can be steered.
+  MannControllerOptions options;
+  options.moving_amplitude_floor = 0.0f;
+  MannController mann(net, options);
   Pose start;
   for (int j = 0; j < db.num_bones; ++j) {
     start.positions.push_back(db.bone_positions[db.index(0, j)]);
