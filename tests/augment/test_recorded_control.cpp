@@ -10,9 +10,12 @@
 #include "augment/recorded_control.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "tests/error_of.h"
 
 namespace trajaug {
 namespace {
+
+using test_fixture::error_of;
 
 const std::string kWalk = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/simulation_walk.bin";
 const std::string kRun = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/simulation_run.bin";
@@ -35,17 +38,6 @@ std::string temp_path(const std::string& name) {
 
 void write_bytes(const std::string& path, const std::vector<uint8_t>& b) { write_file_atomic(path, b.data(), b.size()); }
 void write_text(const std::string& path, const std::string& s) { write_file_atomic(path, s.data(), s.size()); }
-
-// The Error message of `f`, or "" when it does not throw.
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 const RecordedSimulation& walk_sim() {
   static const RecordedSimulation s = read_recorded_simulation(kWalk);

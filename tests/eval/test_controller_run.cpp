@@ -12,19 +12,13 @@
 #include "motion/error.h"
 #include "motion/synth/synth_capture.h"
 #include "motion/yaml_config.h"
+#include "tests/eval/toe_fixture.h"
 
 namespace trajaug {
 namespace {
 
-// A root and a toe 0.9 m below it with a 3 cm contact threshold.
-Skeleton toe_skeleton() {
-  Skeleton s;
-  s.names = {"Root", "Toe"};
-  s.parents = {-1, 0};
-  s.offsets = {Vec3::Zero(), Vec3(0.0f, -0.9f, 0.0f)};
-  s.roles.contacts = {{1, 0.03f, true}};
-  return s;
-}
+using test_fixture::toe_pose;
+using test_fixture::toe_skeleton;
 
 // Travels at `speed` along the stick's heading of `delay` frames ago, with the
 // toe always on the ground: it skates at exactly `speed` and answers each turn
@@ -56,15 +50,6 @@ class SlidingFollower : public Controller {
   std::vector<double> headings_;
   Pose out_;
 };
-
-Pose toe_pose() {
-  Pose p;
-  p.positions = {Vec3(0.0f, 0.92f, 0.0f), Vec3(0.0f, -0.9f, 0.0f)};
-  p.rotations = {Quat::Identity(), Quat::Identity()};
-  p.velocities = p.angular_velocities = {Vec3::Zero(), Vec3::Zero()};
-  p.contacts = {1};
-  return p;
-}
 
 TEST(ControllerRun, ScoresASlidingDelayedFollowerWithItsKnownAnswers) {
   const Skeleton s = toe_skeleton();

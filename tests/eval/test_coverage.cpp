@@ -14,9 +14,12 @@
 #include "motion/file_io.h"
 #include "motion/skeleton_profile.h"
 #include "motion/synth/synth_capture.h"
+#include "tests/error_of.h"
 
 namespace trajaug {
 namespace {
+
+using test_fixture::error_of;
 
 constexpr double kDegToRad = 0.017453292519943295;
 
@@ -25,16 +28,6 @@ std::string temp_dir(const std::string& name) {
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d.string();
-}
-
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 // A one-bone database: one range per heading, each a straight line at

@@ -11,28 +11,13 @@
 #include "eval/table1.h"
 #include "motion/error.h"
 #include "motion/synth/synth_capture.h"
+#include "tests/eval/toe_fixture.h"
 
 namespace trajaug {
 namespace {
 
-// A root and a toe 0.9 m below it.
-Skeleton toe_skeleton() {
-  Skeleton s;
-  s.names = {"Root", "Toe"};
-  s.parents = {-1, 0};
-  s.offsets = {Vec3::Zero(), Vec3(0.0f, -0.9f, 0.0f)};
-  s.roles.contacts = {{1, 0.03f, true}};
-  return s;
-}
-
-Pose toe_pose() {
-  Pose p;
-  p.positions = {Vec3(0.0f, 0.92f, 0.0f), Vec3(0.0f, -0.9f, 0.0f)};
-  p.rotations = {Quat::Identity(), Quat::Identity()};
-  p.velocities = p.angular_velocities = {Vec3::Zero(), Vec3::Zero()};
-  p.contacts = {1};
-  return p;
-}
+using test_fixture::toe_pose;
+using test_fixture::toe_skeleton;
 
 // The toe stays within 10 cm of its rest place in the root frame; the data's
 // fastest 0.25 s of root motion is 4 m/s.

@@ -6,19 +6,13 @@
 #include "motion/database_builder.h"
 #include "motion/error.h"
 #include "motion/synth/synth_capture.h"
+#include "tests/eval/toe_fixture.h"
 
 namespace trajaug {
 namespace {
 
-// A two-joint skeleton: a root and a "toe" contact joint with a 3 cm threshold.
-Skeleton toe_skeleton() {
-  Skeleton s;
-  s.names = {"Root", "Toe"};
-  s.parents = {-1, 0};
-  s.offsets = {Vec3::Zero(), Vec3(0.0f, -0.9f, 0.0f)};
-  s.roles.contacts = {{1, 0.03f, true}};
-  return s;
-}
+using test_fixture::toe_pose;
+using test_fixture::toe_skeleton;
 
 TEST(FootSkating, SlidingFootAtKnownSpeed) {
   const Skeleton s = toe_skeleton();

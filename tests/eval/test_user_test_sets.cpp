@@ -17,9 +17,13 @@
 #include "eval/test_sets.h"
 #include "motion/error.h"
 #include "motion/yaml_config.h"
+#include "tests/error_of.h"
 
 namespace trajaug {
 namespace {
+
+using test_fixture::error_of;
+using test_fixture::has;
 
 std::string temp_dir(const std::string& name) {
   const auto d = std::filesystem::temp_directory_path() /
@@ -30,19 +34,6 @@ std::string temp_dir(const std::string& name) {
 }
 
 void write_text(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
-
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected trajaug::Error";
-  return "";
-}
-
-bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 void expect_same_controls(const TestSet& a, const TestSet& b, float tol) {
   ASSERT_EQ(a.controls.num_frames(), b.controls.num_frames());

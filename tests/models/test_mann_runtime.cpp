@@ -54,6 +54,15 @@ const MotionDatabase& phased() {
   return db;
 }
 
+// The layout of a net for phased(): two phase channels.
+MannLayout layout_of(const MotionDatabase& db) {
+  MannLayout l;
+  l.bones = db.num_bones;
+  l.channels = 2;
+  l.contacts = db.num_contacts();
+  return l;
+}
+
 MannNet random_net(const MannLayout& l, const MotionDatabase& db, int hidden) {
   MannNet n;
   n.layout = l;
@@ -135,10 +144,7 @@ TEST(MannDataset, PairsDescribeTheDatabase) {
 
 TEST(MannNet, BlendMatchesANaiveDoubleLoopAndTheFileRoundTrips) {
   const MotionDatabase& db = phased();
-  MannLayout l;
-  l.bones = db.num_bones;
-  l.channels = 2;
-  l.contacts = db.num_contacts();
+  const MannLayout l = layout_of(db);
   const MannNet n = random_net(l, db, 37);  // odd width: the unrolled pass's tail runs
   Random r(9);
   std::vector<float> x(l.x_size()), g(l.g_size()), y(l.y_size());
@@ -201,10 +207,7 @@ TEST(MannNet, BlendMatchesANaiveDoubleLoopAndTheFileRoundTrips) {
 
 TEST(MannController, StaysFiniteAndBoundedUnderRecordedSteering) {
   const MotionDatabase& db = phased();
-  MannLayout l;
-  l.bones = db.num_bones;
-  l.channels = 2;
-  l.contacts = db.num_contacts();
+  const MannLayout l = layout_of(db);
   const MannNet n = random_net(l, db, 64);
   MannController mann(n, MannControllerOptions{});
   const ControlTrajectory c = load_recorded_control(kRef + "/simulation_run.bin");
@@ -306,10 +309,7 @@ TEST(MannPhaseUpdate, KeepsItsRateWhenThePredictionUnderAdvances) {
 // at the predicted frequency; the old update (the predicted angle) stalls.
 TEST(MannController, PhaseIntegratesThePredictedFrequency) {
   const MotionDatabase& db = phased();
-  MannLayout l;
-  l.bones = db.num_bones;
-  l.channels = 2;
-  l.contacts = db.num_contacts();
+  const MannLayout l = layout_of(db);
   const MannNet n = stalled_net(db, l);
   const double want = 1.5 / db.fps;  // cycles per frame
   MannControllerOptions weak;
@@ -343,10 +343,7 @@ TEST(MannController, FeedsTheGaitClassTheTrainingLabelsWouldGive) {
 
 TEST(MannController, AmplitudeStaysAtTheMovingLevelWhileTheStickAsksToMove) {
   const MotionDatabase& db = phased();
-  MannLayout l;
-  l.bones = db.num_bones;
-  l.channels = 2;
-  l.contacts = db.num_contacts();
+  const MannLayout l = layout_of(db);
   const MannNet n = stalled_net(db, l);
   MannController mann(n, MannControllerOptions{});
   for (int k = 0; k < 120; ++k) mann.step(walk_forward());
@@ -376,10 +373,7 @@ TEST(MannController, OptionsFromTheConfigSection) {
 
 TEST(MannNet, RefusesGaitAmplitudesThatDoNotFitTheLayout) {
   const MotionDatabase& db = phased();
-  MannLayout l;
-  l.bones = db.num_bones;
-  l.channels = 2;
-  l.contacts = db.num_contacts();
+  const MannLayout l = layout_of(db);
   MannNet n = random_net(l, db, 8);
   n.gait_amplitude.pop_back();
   EXPECT_THROW(n.validate(), Error);

@@ -25,9 +25,13 @@
 #include "motion/skeleton.h"
 #include "motion/skeleton_profile.h"
 #include "motion/yaml_config.h"
+#include "tests/error_of.h"
 
 namespace trajaug {
 namespace {
+
+using test_fixture::error_of;
+using test_fixture::has;
 
 struct XiaTake {
   const char* stem;
@@ -62,20 +66,6 @@ std::string read_text(const std::string& path) {
   ss << in.rdbuf();
   return ss.str();
 }
-
-// Runs `f`, expects trajaug::Error, returns its message ("" and a failure otherwise).
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected trajaug::Error";
-  return "";
-}
-
-bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 ImportOptions xia_options() {
   ImportOptions o;
