@@ -397,6 +397,26 @@ TEST(CliPipeline, PhasesAndMannWithTheTinyPreset) {
 
 namespace {
 
+// `synth-capture --from-lmm` writes LaFAN1-form takes from the reference nets
+// that import with the lafan1 profile; its options need --from-lmm.
+TEST(CliPipeline, SynthCaptureFromTheReferenceNets) {
+  const std::string dir = temp_dir("lmmcap");
+  const std::string nets = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm";
+  const CliRun c = run("synth-capture --from-lmm " + nets + " --out " + dir + "/cap --minutes 0.3 --takes 1 --seed 3");
+  ASSERT_EQ(c.code, 0) << c.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/cap/lmm_loco01_subject5.bvh")) << c.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/cap/lmm_loco01_subject5.contacts.csv"));
+  const CliRun i = run("import " + dir + "/cap --profile lafan1 --out " + dir + "/src.tadb");
+  ASSERT_EQ(i.code, 0) << i.output;
+  const CliRun bias = run("synth-capture --out " + dir + "/p --direction-bias 0.5");
+  EXPECT_NE(bias.code, 0);
+  EXPECT_NE(bias.output.find("--from-lmm"), std::string::npos) << bias.output;
+  const CliRun missing = run("synth-capture --from-lmm " + dir + "/nowhere --out " + dir + "/q");
+  EXPECT_EQ(missing.code, 2) << missing.output;  // a usage error: the folder does not exist
+  EXPECT_NE(missing.output.find("nowhere"), std::string::npos) << missing.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/q"));
+}
+
 // `controls --test-set` writes a set and its marked turns; recorded sets need
 // their recording; `eval` scores motion matching on a set.
 TEST(CliPipeline, TestSetsAndEvalOfMotionMatching) {
