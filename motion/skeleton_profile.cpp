@@ -12,6 +12,12 @@ namespace trajaug {
 
 const std::map<std::string, std::string>& embedded_profiles();  // generated at build time
 
+std::string SkeletonProfile::embedded_text(const std::string& name) {
+  const auto& embedded = embedded_profiles();
+  const auto it = embedded.find(name);
+  return it == embedded.end() ? std::string() : it->second;
+}
+
 std::vector<std::string> SkeletonProfile::embedded_names() {
   std::vector<std::string> out;
   for (const auto& kv : embedded_profiles()) out.push_back(kv.first);

@@ -83,6 +83,9 @@ struct SkeletonProfile {
   // A name of an embedded profile ("lafan1", "cmu") or a path to a YAML file.
   static SkeletonProfile load(const std::string& name_or_path);
   static std::vector<std::string> embedded_names();
+  // The YAML text of an embedded profile ("" when `name` is not one): what a
+  // cache key hashes, so a changed built-in profile invalidates its stages.
+  static std::string embedded_text(const std::string& name);
 
   // Fills roles, contacts and the mirror map of `skeleton` by joint name; throws
   // Error naming the profile and the missing joint. Contact thresholds are the

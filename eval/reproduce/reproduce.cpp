@@ -182,7 +182,9 @@ Table1 run_reproduce(const ReproduceOptions& o) {
   if (!o.source_bvh.empty()) {
     const std::vector<std::string> files = bvh_files(o.source_bvh);
     const std::string profile_id =
-        fs::is_regular_file(o.profile) ? "profile file " + file_hash_hex(o.profile) : "profile " + o.profile;
+        fs::is_regular_file(o.profile)
+            ? "profile file " + file_hash_hex(o.profile)
+            : "profile " + o.profile + " " + fnv1a_hex(SkeletonProfile::embedded_text(o.profile));
     original.key = chain.key({"source bvh", join_hashes(files), profile_id, chain.section("import"),
                               chain.section("motion_matching")});
     chain.stage("original", original.key, {original.path}, [&] {

@@ -779,3 +779,18 @@ TEST(ContactThresholds, XiaThresholdsFitThePlantedFeet) {
 
 }  // namespace
 }  // namespace trajaug
+
+namespace trajaug {
+namespace {
+
+// reproduce hashes a built-in profile's text into its cache key.
+TEST(SkeletonProfile, EmbeddedTextIsTheProfileItLoads) {
+  const std::string text = SkeletonProfile::embedded_text("cmu");
+  EXPECT_NE(text.find("contact_thresholds"), std::string::npos) << text;
+  EXPECT_EQ(SkeletonProfile::load("cmu").name, YamlMap::load_string(text, "cmu").string("name", ""));
+  EXPECT_TRUE(SkeletonProfile::embedded_text("no-such-profile").empty());
+  EXPECT_NE(SkeletonProfile::embedded_text("lafan1"), text);
+}
+
+}  // namespace
+}  // namespace trajaug
