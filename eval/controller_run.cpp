@@ -129,11 +129,8 @@ ControllerScore score_run(const ControllerRecording& run, const Skeleton& skelet
   s.foot_skating = foot_skating(skeleton, run.world_positions, run.frames, run.fps);
   const std::vector<Vec3> path = run.root_path();
   s.responsiveness = responsiveness(set.controls, set.turns, path, options);
-  for (int f = 1; f < run.frames; ++f) {
-    const Vec3 d = path[f] - path[f - 1];
-    s.travelled_m += std::hypot(d.x(), d.z());
-  }
   s.follow = follow_score(run, skeleton, set, reference);
+  s.travelled_m = s.follow.travelled_m;
   return s;
 }
 

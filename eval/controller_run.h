@@ -76,7 +76,7 @@ struct ControllerScore {
   std::string test_set;
   FootSkating foot_skating;      // Eq. (5)
   Responsiveness responsiveness;  // Eq. (6)
-  double travelled_m = 0.0;      // ground-plane length of the root path
+  double travelled_m = 0.0;      // ground-plane length of the root path (= follow.travelled_m)
   int frames = 0;
   FollowScore follow;            // the gate: FS and R compare only runs that follow (eval/follow.h)
 };

@@ -20,15 +20,9 @@ float wrap_angle(float a) { return std::atan2(std::sin(a), std::cos(a)); }
 int window_frames(double window_s, float fps) { return std::max(1, static_cast<int>(std::lround(window_s * fps))); }
 
 // Fastest ground speed of `root` over `w` frames within [start, stop).
-double max_window_speed(const std::vector<Vec3>& root, int start, int stop, int w, float fps, int* at = nullptr) {
+double max_window_speed(const std::vector<Vec3>& root, int start, int stop, int w, float fps) {
   double best = 0.0;
-  for (int f = start + w; f < stop; ++f) {
-    const double v = (ground(root[f]) - ground(root[f - w])).norm() * fps / w;
-    if (v > best) {
-      best = v;
-      if (at) *at = f;
-    }
-  }
+  for (int f = start + w; f < stop; ++f) best = std::max(best, static_cast<double>((ground(root[f]) - ground(root[f - w])).norm() * fps / w));
   return best;
 }
 

@@ -385,12 +385,12 @@ Table1 run_reproduce(const ReproduceOptions& o) {
     t.dataset_info.push_back({d.title, db.num_frames, cov.std, cov.std_max_normalised, foot_skating(db).metres_per_frame_30hz});
     spdlog::info("reproduce: {}: {} frames, coverage std {:.3f}", d.title, db.num_frames, cov.std);
 
+    const MotionEnvelope envelope = MotionEnvelope::of(db);  // the follow gate's pose range: this dataset's
     for (const std::string& c : s.controllers) {
       const std::vector<uint64_t> seeds = c == "mm" ? std::vector<uint64_t>{s.seeds.front()} : s.seeds;
       for (uint64_t seed : seeds) {
         const std::string dir = c == "mm" ? std::string() : model_dir(d, seed, c);
         EvalController ctl(c, dir, source, db, mm, mann_runtime);
-        const MotionEnvelope envelope = MotionEnvelope::of(db);
         for (size_t si = 0; si < sets.size(); ++si) {
           const TestSet& set = sets[si];
           Table1Run run;

@@ -112,13 +112,7 @@ TEST(ControllerRun, StartPoseAndBvhOfARun) {
   EXPECT_TRUE(start.positions[0].isZero());
   EXPECT_TRUE(start.rotations[0].isApprox(Quat::Identity()));
   // A run of a still controller becomes a one-range database that exports.
-  class Still : public Controller {
-   public:
-    void reset(const Pose& p) override { p_ = p; }
-    const Pose& step(const ControlInput&) override { return p_; }
-    float fps() const override { return 60.0f; }
-    Pose p_;
-  } still;
+  test_fixture::Still still;
   const TestSet set = scripted_test_set("walk");
   const ControllerRecording rec = run_controller(still, db.skeleton, start, set);
   const MotionDatabase out = recording_database(rec, db, "still_walk");

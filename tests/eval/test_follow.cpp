@@ -16,6 +16,7 @@
 namespace trajaug {
 namespace {
 
+using test_fixture::Still;
 using test_fixture::toe_pose;
 using test_fixture::toe_skeleton;
 
@@ -60,14 +61,6 @@ class SimulationRider : public Controller {
   SimulationState sim_;
   Pose out_;
   int frame_ = 0;
-};
-
-class Still : public Controller {
- public:
-  void reset(const Pose& p) override { p_ = p; }
-  const Pose& step(const ControlInput&) override { return p_; }
-  float fps() const override { return 60.0f; }
-  Pose p_;
 };
 
 ControllerScore score_of(Controller& c, const std::string& set_name) {

@@ -1,7 +1,7 @@
 #pragma once
 // The eval tests' smallest character: a root and a "toe" contact joint 0.9 m
 // below it with a 3 cm threshold, and its pose with the toe 2 cm above the
-// ground (in contact).
+// ground (in contact); a controller that stands still.
 
 #include "augment/controller.h"
 #include "motion/skeleton.h"
@@ -25,5 +25,14 @@ inline Pose toe_pose() {
   p.contacts = {1};
   return p;
 }
+
+// A controller that holds its start pose: it never moves.
+class Still : public Controller {
+ public:
+  void reset(const Pose& p) override { p_ = p; }
+  const Pose& step(const ControlInput&) override { return p_; }
+  float fps() const override { return 60.0f; }
+  Pose p_;
+};
 
 }  // namespace trajaug::test_fixture
