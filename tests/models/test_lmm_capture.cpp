@@ -217,7 +217,13 @@ TEST(LmmCapture, SameSeedSameBytesAnyThreadCount) {
   }
   LmmCaptureOptions c = a;
   c.seed = 10;
-  EXPECT_NE(generate_lmm_capture(nets(), lafan1_skeleton(), c).takes[0].clip.pos(300, 0), ca.takes[0].clip.pos(300, 0));
+  // Another seed steers another path: the whole root track differs (frame
+  // indices stay inside the take, a.take_frames() long).
+  const LmmCapture cc = generate_lmm_capture(nets(), lafan1_skeleton(), c);
+  ASSERT_EQ(cc.takes[0].clip.num_frames, ca.takes[0].clip.num_frames);
+  const int last = ca.takes[0].clip.num_frames - 1;
+  EXPECT_GT((cc.takes[0].clip.pos(last, 0) - ca.takes[0].clip.pos(last, 0)).norm(), 0.01);
+  EXPECT_NE(cc.takes[0].clip.positions, ca.takes[0].clip.positions);
   EXPECT_NE(a.key_text(), c.key_text());
   std::filesystem::remove_all(da);
   std::filesystem::remove_all(db);
