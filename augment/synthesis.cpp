@@ -5,8 +5,10 @@
 
 #include "motion/database_builder.h"
 #include "motion/error.h"
+#include "motion/file_io.h"
 #include "motion/progress.h"
 #include "motion/random.h"
+#include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
 
 namespace trajaug {
@@ -204,6 +206,25 @@ AugmentResult augment_database(const MotionDatabase& source, const AugmentOption
   result.database.validate();
   result.controls = std::move(controls);
   return result;
+}
+
+ControlTrajectory concatenated_controls(const std::vector<ControlTrajectory>& controls, float fps) {
+  ControlTrajectory all;
+  all.fps = fps;
+  for (const ControlTrajectory& c : controls) {
+    const int offset = all.num_frames();
+    for (int w : c.window_starts) all.window_starts.push_back(offset + w);
+    all.inputs.insert(all.inputs.end(), c.inputs.begin(), c.inputs.end());
+    all.path.insert(all.path.end(), c.path.begin(), c.path.end());
+  }
+  return all;
+}
+
+void save_augmented(const std::string& path, const MotionDatabase& database,
+                    const std::vector<ControlTrajectory>& controls) {
+  const std::vector<uint8_t> db_bytes = serialize_tadb(database);
+  const std::string csv = controls_csv(concatenated_controls(controls, database.fps));
+  write_files_together({{path, db_bytes.data(), db_bytes.size()}, {path + ".controls.csv", csv.data(), csv.size()}});
 }
 
 }  // namespace trajaug

@@ -64,4 +64,15 @@ struct AugmentResult {
 
 AugmentResult augment_database(const MotionDatabase& source, const AugmentOptions& options);
 
+// The controls of every segment, one after another (window starts shifted), at `fps`.
+ControlTrajectory concatenated_controls(const std::vector<ControlTrajectory>& controls, float fps);
+
+// `trajaug augment`'s outputs: the database at PATH and concatenated_controls as
+// PATH.controls.csv, committed together (motion/file_io.h write_files_together):
+// both are written and synced to temporaries first, the controls are renamed
+// into place, and PATH last, so whoever finds PATH finds its own controls
+// beside it; an error or a kill part-way leaves no PATH.
+void save_augmented(const std::string& path, const MotionDatabase& database,
+                    const std::vector<ControlTrajectory>& controls);
+
 }  // namespace trajaug

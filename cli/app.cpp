@@ -11,6 +11,7 @@
 #include <thread>
 
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "augment/control_generator.h"
@@ -328,6 +329,10 @@ int run_cli(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
 
+  // Log lines (errors, warnings, progress notes) go to stderr; stdout carries
+  // only results (summaries, tables), so `trajaug info X > summary.txt` works.
+  spdlog::set_default_logger(
+      std::make_shared<spdlog::logger>("trajaug", std::make_shared<spdlog::sinks::stderr_color_sink_mt>()));
   spdlog::set_pattern("%^[%l]%$ %v");
   spdlog::set_level(spdlog::level::from_str(g.log_level));
   Progress::set_enabled(spdlog::get_level() <= spdlog::level::info);
@@ -457,16 +462,7 @@ int run_cli(int argc, char** argv) {
       const MotionDatabase source = load_tadb(aug_source);
       AugmentResult result = augment_database(source, ao);
       store_feature_normalisation(result.database, ao.motion_matching.features);
-      save_tadb(aug_out, result.database);
-      ControlTrajectory all;
-      all.fps = source.fps;
-      for (const ControlTrajectory& c : result.controls) {
-        const int offset = all.num_frames();
-        for (int w : c.window_starts) all.window_starts.push_back(offset + w);
-        all.inputs.insert(all.inputs.end(), c.inputs.begin(), c.inputs.end());
-        all.path.insert(all.path.end(), c.path.begin(), c.path.end());
-      }
-      write_controls_csv(aug_out + ".controls.csv", all);
+      save_augmented(aug_out, result.database, result.controls);  // both files or neither
       std::cout << "source:\n" << describe_database(source) << "augmented:\n" << describe_database(result.database);
       spdlog::info("augment: wrote {} ({} synthesized + {} original frames, {:.1f}x the source)", aug_out,
                    result.synthesized_frames, ao.include_original ? source.num_frames : 0,

@@ -98,8 +98,8 @@ std::string describe_bvh_file(const std::string& path, const std::string& profil
     Skeleton skeleton = bvh_skeleton(bvh, profile.units_to_m);
     try {
       profile.apply(skeleton);
-    } catch (const Error&) {
-      if (!profile_name.empty()) throw;
+    } catch (const Error& e) {
+      if (!profile_name.empty()) fail("{}: {}", path, e.what());
       continue;
     }
     const Clip clip = bvh_to_clip(bvh, profile.units_to_m, path);
@@ -121,7 +121,9 @@ std::string describe_bvh_file(const std::string& path, const std::string& profil
 }
 
 std::string describe_file(const std::string& path, const std::string& profile, const std::string& contact_thresholds) {
-  if (is_tadb_file(path)) {
+  // By content, or by name: an empty or cut-short DB.tadb is a broken database, not an empty BVH.
+  const bool tadb_name = path.size() >= 5 && path.compare(path.size() - 5, 5, ".tadb") == 0;
+  if (is_tadb_file(path) || tadb_name) {
     if (!contact_thresholds.empty()) {
       fail("{}: --contact-thresholds applies to a BVH; a database scores with the thresholds stored at its import",
            path);

@@ -7,6 +7,7 @@
 
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/plausibility.h"
 
 namespace trajaug {
 
@@ -116,7 +117,7 @@ class Cursor {
     if (!t.empty() && *b == '+') ++b;
     auto [p, ec] = std::from_chars(b, e, v);
     if (t.empty() || ec != std::errc() || p != e || (b != t.data() && b < e && (*b == '-' || *b == '+'))) error("expected a number for {}, found {}", what, describe(t));
-    if (!std::isfinite(v)) error("{} is not finite: {}", what, t);
+    if (!std::isfinite(v)) error("{} is not finite: {}", what, shorten(t, 40));
     return v;
   }
 
@@ -163,10 +164,17 @@ const char* channel_name(BvhChannel c) {
   return "?";
 }
 
-Vec3 read_offset(Cursor& c) {
+Vec3 read_offset(Cursor& c, const std::string& joint, const char* what) {
   c.expect("OFFSET", "to open the joint body");
   Vec3 o;
-  for (int i = 0; i < 3; ++i) o[i] = static_cast<float>(c.number("OFFSET"));
+  for (int i = 0; i < 3; ++i) {
+    const double v = c.number("OFFSET");
+    if (std::abs(v) > kBvhMaxAbsLength) {
+      c.error("joint '{}': {} component {} is {:g}, beyond the plausible +-{:g} file units", shorten(joint), what,
+              "xyz"[i], v, kBvhMaxAbsLength);
+    }
+    o[i] = static_cast<float>(v);
+  }
   return o;
 }
 
@@ -182,32 +190,41 @@ void parse_joint(Cursor& c, BvhFile& bvh, int parent, int depth, std::set<std::s
   // or the end of the name's line.
   while (!c.skip_blank_in_line() && c.peek_token() != "{") {
     const std::string_view more = c.token();
-    if (more == "OFFSET" || more == "CHANNELS" || more == "JOINT") c.error("expected '{{' after joint name '{}'", joint.name);
+    if (more == "OFFSET" || more == "CHANNELS" || more == "JOINT") {
+      c.error("expected '{{' after joint name '{}'", shorten(joint.name));
+    }
     joint.name += " " + std::string(more);
+    if (joint.name.size() > kBvhMaxNameBytes) break;
   }
-  if (!names.insert(joint.name).second) c.error_at(name_line, "duplicate joint name '" + joint.name + "'");
+  if (joint.name.size() > kBvhMaxNameBytes) {
+    c.error_at(name_line, fmt::format("joint name '{}' is longer than the cap of {} bytes", shorten(joint.name),
+                                      kBvhMaxNameBytes));
+  }
+  if (!names.insert(joint.name).second) c.error_at(name_line, "duplicate joint name '" + shorten(joint.name) + "'");
   joint.parent = parent;
   c.expect("{", "after the joint name");
-  joint.offset = read_offset(c);
+  joint.offset = read_offset(c, joint.name, "OFFSET");
   const std::string_view ch = c.token();
-  if (ch != "CHANNELS") c.error("expected 'CHANNELS' for joint '{}', found {}", joint.name, Cursor::describe(ch));
+  if (ch != "CHANNELS") c.error("expected 'CHANNELS' for joint '{}', found {}", shorten(joint.name), Cursor::describe(ch));
   const double count = c.number("the CHANNELS count");
-  if (count != 3 && count != 6) c.error("joint '{}': expected 3 or 6 channels, found {}", joint.name, count);
+  if (count != 3 && count != 6) c.error("joint '{}': expected 3 or 6 channels, found {}", shorten(joint.name), count);
   bool seen[6] = {false, false, false, false, false, false};
   for (int i = 0; i < static_cast<int>(count); ++i) {
     const std::string_view t = c.token();
     BvhChannel channel;
     if (!parse_channel(t, &channel)) {
       c.error("joint '{}': unknown channel name {}; expected Xposition, Yposition, Zposition, "
-              "Xrotation, Yrotation or Zrotation", joint.name, Cursor::describe(t));
+              "Xrotation, Yrotation or Zrotation", shorten(joint.name), Cursor::describe(t));
     }
-    if (seen[static_cast<int>(channel)]) c.error("joint '{}': channel '{}' listed twice", joint.name, t);
+    if (seen[static_cast<int>(channel)]) c.error("joint '{}': channel '{}' listed twice", shorten(joint.name), t);
     seen[static_cast<int>(channel)] = true;
     joint.channels.push_back(channel);
   }
   int rotations = 0;
   for (BvhChannel cch : joint.channels) rotations += cch >= BvhChannel::kXrotation ? 1 : 0;
-  if (rotations != 3) c.error("joint '{}': expected exactly 3 rotation channels, found {}", joint.name, rotations);
+  if (rotations != 3) {
+    c.error("joint '{}': expected exactly 3 rotation channels, found {}", shorten(joint.name), rotations);
+  }
   const int index = static_cast<int>(bvh.joints.size());
   bvh.num_channels += static_cast<int>(joint.channels.size());
   bvh.joints.push_back(std::move(joint));
@@ -222,12 +239,13 @@ void parse_joint(Cursor& c, BvhFile& bvh, int parent, int depth, std::set<std::s
       if (site != "Site" && site != "site") c.error("expected 'Site' after 'End', found {}", Cursor::describe(site));
       c.expect("{", "after 'End Site'");
       bvh.joints[index].has_end_site = true;
-      bvh.joints[index].end_site = read_offset(c);
+      bvh.joints[index].end_site = read_offset(c, bvh.joints[index].name, "End Site OFFSET");
       c.expect("}", "to close the End Site (unbalanced braces)");
     } else if (t.empty() || t == "MOTION") {
-      c.error("unbalanced braces: joint '{}' is not closed before {}", bvh.joints[index].name, Cursor::describe(t));
+      c.error("unbalanced braces: joint '{}' is not closed before {}", shorten(bvh.joints[index].name),
+              Cursor::describe(t));
     } else {
-      c.error("expected 'JOINT', 'End Site' or '}}' in joint '{}', found {}", bvh.joints[index].name,
+      c.error("expected 'JOINT', 'End Site' or '}}' in joint '{}', found {}", shorten(bvh.joints[index].name),
               Cursor::describe(t));
     }
   }
@@ -243,6 +261,12 @@ void parse_frames(Cursor& c, BvhFile& bvh, int frames_line) {
   const int nch = bvh.num_channels;
   bvh.values.resize(static_cast<size_t>(bvh.num_frames) * nch);
   float* out = bvh.values.data();
+  // Per column: its joint and channel, for the plausibility bound and the message.
+  std::vector<std::pair<int, BvhChannel>> columns;
+  columns.reserve(nch);
+  for (size_t j = 0; j < bvh.joints.size(); ++j) {
+    for (BvhChannel ch : bvh.joints[j].channels) columns.emplace_back(static_cast<int>(j), ch);
+  }
   int frame = 0;
   // Finish the "Frame Time:" line.
   while (pos < n && (base[pos] == ' ' || base[pos] == '\t')) ++pos;
@@ -287,13 +311,23 @@ void parse_frames(Cursor& c, BvhFile& bvh, int frames_line) {
       auto [p, ec] = std::from_chars(start, e, v);
       if (ec != std::errc() || p != e || (start != b && start < e && (*start == '-' || *start == '+'))) {
         if (ec == std::errc::result_out_of_range) {
-          c.error_at(line, fmt::format("frame {} value {} is out of range: '{}'", frame + 1, count + 1, std::string(b, e)));
+          c.error_at(line, fmt::format("frame {} value {} is out of range: '{}'", frame + 1, count + 1,
+                                       shorten(std::string_view(b, static_cast<size_t>(e - b)), 40)));
         }
         c.error_at(line, fmt::format("frame {} value {}: expected a number, found '{}'", frame + 1,
                                      count + 1, std::string(b, std::min<const char*>(e, b + 40))));
       }
       if (!std::isfinite(v)) {
-        c.error_at(line, fmt::format("frame {} value {} is not finite: '{}'", frame + 1, count + 1, std::string(b, e)));
+        c.error_at(line, fmt::format("frame {} value {} is not finite: '{}'", frame + 1, count + 1,
+                                     shorten(std::string_view(b, static_cast<size_t>(e - b)), 40)));
+      }
+      const BvhChannel ch = columns[count].second;
+      const double bound = ch >= BvhChannel::kXrotation ? kBvhMaxAbsAngleDeg : kBvhMaxAbsLength;
+      if (std::abs(v) > bound) {
+        c.error_at(line, fmt::format("frame {} value {} (joint '{}' {}) is {:g}, beyond the plausible +-{:g} {}",
+                                     frame + 1, count + 1, shorten(bvh.joints[columns[count].first].name),
+                                     channel_name(ch), v, bound,
+                                     ch >= BvhChannel::kXrotation ? "degrees" : "file units"));
       }
       row[count++] = v;
       pos = static_cast<size_t>(e - base);
@@ -507,7 +541,13 @@ BvhFile clip_to_bvh(const Skeleton& skeleton, const Clip& clip, float units_to_m
       jt.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition};
     }
     for (int a : order.axes) jt.channels.push_back(static_cast<BvhChannel>(3 + a));
+    // The database keeps no End Sites, so a leaf's tip is the bone continued by
+    // its own offset (a zero-length leaf: 5 cm along its local +Y). Zero End Sites
+    // make viewers warn "zero length node" for every end joint (docs/FORMATS.md).
     jt.has_end_site = !has_child[j];
+    if (jt.has_end_site) {
+      jt.end_site = skeleton.offsets[j].norm() > 1e-6f ? jt.offset : Vec3(0.0f, 0.05f / units_to_m, 0.0f);
+    }
     bvh.num_channels += static_cast<int>(jt.channels.size());
     bvh.joints.push_back(std::move(jt));
   }

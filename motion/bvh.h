@@ -2,7 +2,10 @@
 // BVH read/write. The reader takes any hierarchy, per-joint CHANNELS in any order
 // and count (3 or 6), End Sites, tabs, CRLF or CR-only line ends and a UTF-8 BOM.
 // It is one pass with std::from_chars. Every malformed input throws Error with
-// "FILE:LINE: what; expected ..., found ..." and nothing is half-built.
+// "FILE:LINE: what; expected ..., found ..." and nothing is half-built. Values
+// beyond the plausibility bounds of motion/plausibility.h (lengths, angles, name
+// bytes) are refused naming the line, frame, joint and channel; names in messages
+// are cut (shorten()).
 //
 // BvhFile is the file as written (file units, degrees); bvh_to_clip and
 // clip_to_bvh convert at the border to metres and quaternions.
@@ -60,7 +63,9 @@ Skeleton bvh_skeleton(const BvhFile& bvh, float units_to_m);
 // offset components; rotation channels compose in their file order.
 Clip bvh_to_clip(const BvhFile& bvh, float units_to_m, const std::string& name);
 // The inverse: 6 channels (XYZ position, then rotations in `order`) on the root
-// and 3 rotation channels elsewhere, lengths divided by units_to_m.
+// and 3 rotation channels elsewhere, lengths divided by units_to_m. Every leaf
+// gets an End Site continuing its bone by its own offset (5 cm along local +Y
+// for a zero-length leaf), never a zero-length one.
 BvhFile clip_to_bvh(const Skeleton& skeleton, const Clip& clip, float units_to_m,
                     const EulerOrder& order);
 

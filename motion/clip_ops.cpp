@@ -26,6 +26,14 @@ Eigen::Vector4f catmull_rom4(const Eigen::Vector4f& p0, const Eigen::Vector4f& p
 
 }  // namespace
 
+int resampled_frame_count(const Clip& clip, float target_fps, float time_scale) {
+  const double step = static_cast<double>(clip.fps) * time_scale / target_fps;  // source frames per output frame
+  if (!std::isfinite(step) || !(step > 0.0)) return 0;
+  if (std::abs(step - 1.0) < 1e-9) return clip.num_frames;
+  const double m = std::floor((clip.num_frames - 1) / step + 1e-6) + 1.0;
+  return m < 5.0e7 ? static_cast<int>(m) : 50'000'000;
+}
+
 Clip resample_clip(const Clip& clip, float target_fps, float time_scale, ResampleMethod method) {
   if (!(target_fps > 0.0f) || !(time_scale > 0.0f)) {
     fail("resample '{}': target rate {} and time scale {} must be positive", clip.name, target_fps, time_scale);
@@ -43,7 +51,7 @@ Clip resample_clip(const Clip& clip, float target_fps, float time_scale, Resampl
     return out;
   }
   const int n = clip.num_frames, nb = clip.num_bones;
-  const int m = static_cast<int>(std::floor((n - 1) / step + 1e-6)) + 1;
+  const int m = resampled_frame_count(clip, target_fps, time_scale);
   Clip out;
   out.name = clip.name;
   out.mirrored = clip.mirrored;

@@ -12,9 +12,12 @@ namespace trajaug {
 
 enum class ResampleMethod { kCubic, kLinear };
 
-// Resamples to target_fps. time_scale > 1 plays the clip faster (1.1 = the LMM
-// reference's 10% speed-up): output frame k samples source time
-// k * time_scale / target_fps. kCubic: Catmull-Rom on positions and on
+// The number of frames resample_clip gives (without resampling).
+int resampled_frame_count(const Clip& clip, float target_fps, float time_scale);
+
+// Resamples to target_fps. time_scale > 1 plays the clip faster (the LMM
+// reference plays LaFAN1 1/0.9 times as fast, kHoldenTimeScale): output frame
+// k samples source time k * time_scale / target_fps. kCubic: Catmull-Rom on positions and on
 // hemisphere-aligned quaternion components, renormalised (as the reference's
 // cubic griddata); kLinear: lerp and slerp. An exact copy when nothing changes.
 Clip resample_clip(const Clip& clip, float target_fps, float time_scale, ResampleMethod method);

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "motion/error.h"
+#include "motion/plausibility.h"
 
 namespace trajaug {
 
@@ -41,7 +42,9 @@ GaitDirection parse_gait_direction(const std::string& s, const std::string& cont
 void MotionDatabase::validate() const {
   skeleton.validate();
   if (num_bones != skeleton.num_bones()) fail("database: {} bones but the skeleton has {}", num_bones, skeleton.num_bones());
-  if (!(fps > 0.0f) || !std::isfinite(fps)) fail("database: frame rate {} is not positive", fps);
+  if (!(fps >= kMinDatabaseFps && fps <= kMaxDatabaseFps)) {
+    fail("database: frame rate {:g} Hz is outside the plausible [{:g}, {:g}] Hz", fps, kMinDatabaseFps, kMaxDatabaseFps);
+  }
   const size_t n = static_cast<size_t>(num_frames) * num_bones;
   if (bone_positions.size() != n || bone_rotations.size() != n || bone_velocities.size() != n ||
       bone_angular_velocities.size() != n) {
@@ -115,8 +118,18 @@ void MotionDatabase::validate() const {
     if (!bone_positions[i].allFinite() || !bone_velocities[i].allFinite() || !bone_angular_velocities[i].allFinite() ||
         !q.coeffs().allFinite() || std::abs(q.norm() - 1.0f) > 1e-3f) {
       fail("database: frame {} bone '{}' has a non-finite value or a non-unit rotation",
-           i / num_bones, skeleton.names[i % num_bones]);
+           i / num_bones, shorten(skeleton.names[i % num_bones]));
     }
+    // Finite but absurd values (3e38) would overflow in the first square downstream.
+    auto bound = [&](const Vec3& v, float limit, const char* what, const char* unit) {
+      if (!(v.cwiseAbs().maxCoeff() <= limit)) {
+        fail("database: frame {} bone '{}' has {} ({:g}, {:g}, {:g}) {}, beyond the plausible +-{:g} {}", i / num_bones,
+             shorten(skeleton.names[i % num_bones]), what, v.x(), v.y(), v.z(), unit, limit, unit);
+      }
+    };
+    bound(bone_positions[i], kMaxAbsPositionM, "position", "m");
+    bound(bone_velocities[i], kMaxAbsVelocityMps, "velocity", "m/s");
+    bound(bone_angular_velocities[i], kMaxAbsAngularVelocityRadps, "angular velocity", "rad/s");
   }
 }
 

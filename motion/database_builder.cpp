@@ -12,6 +12,7 @@
 #include "motion/bvh.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/plausibility.h"
 #include "motion/progress.h"
 #include "motion/yaml_config.h"
 
@@ -88,7 +89,7 @@ std::vector<GaitLabelSpan> read_label_file(const std::string& path) {
 }
 
 ImportOptions ImportOptions::from_yaml(const YamlMap& m, ImportOptions d) {
-  m.expect_keys({"fps", "resample", "mirror", "label_file"});
+  m.expect_keys({"fps", "resample", "mirror", "label_file", "holden_compatible"});
   d.fps = static_cast<float>(m.number("fps", d.fps, 10.0, 1000.0));
   const std::string method = m.string("resample", d.resample == ResampleMethod::kCubic ? "cubic" : "linear");
   if (method == "cubic") {
@@ -100,6 +101,7 @@ ImportOptions ImportOptions::from_yaml(const YamlMap& m, ImportOptions d) {
   }
   d.mirror = m.boolean("mirror", d.mirror);
   d.label_file = m.string("label_file", d.label_file);
+  d.holden_compatible = m.boolean("holden_compatible", d.holden_compatible);
   return d;
 }
 
@@ -152,7 +154,9 @@ MotionDatabase build_clip_database(const Skeleton& skel, const SkeletonProfile& 
                                    const ImportOptions& options, const std::vector<GaitLabelSpan>& labels) {
   const Clip clip = resample_clip(source_clip, options.fps, profile.time_scale, options.resample);
   const int n = clip.num_frames;
-  if (n < 8) fail("clip '{}': only {} frames at {} Hz; at least 8 are needed", clip.name, n, options.fps);
+  if (n < kMinClipFrames) {
+    fail("clip '{}': only {} frames at {} Hz; at least {} are needed", clip.name, n, options.fps, kMinClipFrames);
+  }
   const int nb_src = clip.num_bones, nb = nb_src + 1;
 
   std::vector<Vec3> wp;
@@ -452,6 +456,43 @@ ContactThresholdReport calibrate_contact_thresholds(MotionDatabase& db, const Sk
   return report;
 }
 
+namespace {
+// Positions in metres within the database's bound, named by file, frame and joint
+// (the BVH parser bounds file units; a file in metres could still exceed it).
+void check_clip_plausible(const Clip& clip, const std::vector<std::string>& names, const std::string& source) {
+  for (int f = 0; f < clip.num_frames; ++f) {
+    for (int j = 0; j < clip.num_bones; ++j) {
+      const Vec3 p = clip.pos(f, j);
+      if (!(p.cwiseAbs().maxCoeff() <= kMaxAbsPositionM)) {
+        fail("{}: frame {} joint '{}': position ({:g}, {:g}, {:g}) m is beyond the plausible +-{:g} m", source, f + 1,
+             shorten(names[j]), p.x(), p.y(), p.z(), kMaxAbsPositionM);
+      }
+    }
+  }
+}
+
+// The take cropped to its kHoldenTakes range (ImportOptions::holden_compatible).
+Clip holden_crop(const Clip& clip, const std::string& source) {
+  for (const HoldenTake& t : kHoldenTakes) {
+    if (clip.name != t.stem) continue;
+    if (clip.num_frames < t.stop) {
+      fail("{}: {} frames; import.holden_compatible crops take '{}' to source frames [{}, {}), so it needs {}", source,
+           clip.num_frames, t.stem, t.start, t.stop, t.stop);
+    }
+    Clip out = clip;
+    out.resize(t.stop - t.start, clip.num_bones);
+    const size_t nb = static_cast<size_t>(clip.num_bones);
+    std::copy(clip.positions.begin() + t.start * nb, clip.positions.begin() + t.stop * nb, out.positions.begin());
+    std::copy(clip.rotations.begin() + t.start * nb, clip.rotations.begin() + t.stop * nb, out.rotations.begin());
+    return out;
+  }
+  std::string takes;
+  for (const HoldenTake& t : kHoldenTakes) takes += (takes.empty() ? "" : ", ") + std::string(t.stem);
+  fail("{}: import.holden_compatible knows the takes of the LMM reference ({}), not '{}'", source, takes,
+       shorten(clip.name));
+}
+}  // namespace
+
 MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonProfile& profile,
                           const ImportOptions& options) {
   std::vector<std::string> files;
@@ -474,23 +515,45 @@ MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonP
     }
   }
   if (files.empty()) fail("import: no input files");
+  SkeletonProfile used = profile;
+  if (options.holden_compatible) {
+    if (profile.time_scale != 1.0f) {
+      fail("profile '{}' ({}): time_scale {:g} with import.holden_compatible, which sets the reference's 1/0.9; "
+           "expected time_scale 1", profile.name, profile.source, profile.time_scale);
+    }
+    used.time_scale = kHoldenTimeScale;
+  }
   Skeleton skeleton;
   std::vector<Clip> clips;
   Progress progress("import: reading BVH", static_cast<int64_t>(files.size()), "files");
   for (const std::string& f : files) {
     const BvhFile bvh = read_bvh(f);
-    Skeleton s = bvh_skeleton(bvh, profile.units_to_m);
-    if (clips.empty()) {
-      skeleton = s;
-      profile.apply(skeleton);
-    } else if (s.names != skeleton.names || s.parents != skeleton.parents) {
+    Skeleton s;
+    try {
+      s = bvh_skeleton(bvh, profile.units_to_m);
+      if (clips.empty()) {
+        skeleton = s;
+        profile.apply(skeleton);
+      }
+    } catch (const Error& e) {  // e.g. a role joint the file lacks: say which file
+      fail("{}: {}", f, e.what());
+    }
+    if (!clips.empty() && (s.names != skeleton.names || s.parents != skeleton.parents)) {
       fail("{}: its hierarchy differs from '{}'; all files of one import must share a skeleton", f, files[0]);
     }
-    clips.push_back(bvh_to_clip(bvh, profile.units_to_m, std::filesystem::path(f).stem().string()));
+    Clip clip = bvh_to_clip(bvh, profile.units_to_m, std::filesystem::path(f).stem().string());
+    check_clip_plausible(clip, s.names, f);
+    if (options.holden_compatible) clip = holden_crop(clip, f);
+    const int frames = resampled_frame_count(clip, options.fps, used.time_scale);
+    if (frames < kMinClipFrames) {
+      fail("{}: {} frame(s) at {:g} Hz give {} at the database's {:g} Hz; at least {} are needed", f, clip.num_frames,
+           clip.fps, frames, options.fps, kMinClipFrames);
+    }
+    clips.push_back(std::move(clip));
     progress.add();
   }
   progress.finish();
-  return build_database(skeleton, profile, clips, options);
+  return build_database(skeleton, used, clips, options);
 }
 
 }  // namespace trajaug

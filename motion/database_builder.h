@@ -31,16 +31,39 @@ struct GaitLabelSpan {
 // direction forward|sideways|backward or '-' ('-' keeps the inferred label).
 std::vector<GaitLabelSpan> read_label_file(const std::string& path);
 
+// The LaFAN1 takes and source frame ranges [start, stop) (30 Hz frames) of the
+// LMM reference's database.bin (orangeduck/Motion-Matching,
+// resources/generate_database.py), and its speed-up: it samples 0.9 (2n - 1)
+// frames at 60 Hz over a take of n frames at 30 Hz, i.e. plays it 1/0.9 times
+// as fast (not 1.1).
+struct HoldenTake {
+  const char* stem;
+  int start, stop;
+};
+constexpr HoldenTake kHoldenTakes[] = {
+    {"pushAndStumble1_subject5", 194, 351}, {"run1_subject5", 90, 7086}, {"walk1_subject5", 80, 7791}};
+constexpr float kHoldenTimeScale = 1.0f / 0.9f;
+
 struct ImportOptions {
   float fps = 60.0f;
   ResampleMethod resample = ResampleMethod::kCubic;
   bool mirror = false;     // add a mirrored copy of every clip
   std::string label_file;  // optional CSV of GaitLabelSpan
+  // Import as the LMM reference does: each take cropped to its kHoldenTakes
+  // range before resampling, played kHoldenTimeScale times as fast (the
+  // profile's time_scale must be 1). A take not in kHoldenTakes, or shorter than
+  // its range, is refused. Label spans are then in seconds of the cropped take.
+  bool holden_compatible = false;
   int threads = 1;
 
-  // Reads the `import:` section of a config (keys fps, resample, mirror, label_file).
+  // Reads the `import:` section of a config (keys fps, resample, mirror,
+  // label_file, holden_compatible).
   static ImportOptions from_yaml(const YamlMap& section, ImportOptions defaults);
 };
+
+// The fewest frames a clip may have at the database rate (the root smoothing,
+// velocities and contact filter need them).
+constexpr int kMinClipFrames = 8;
 
 // One clip of `skeleton` (a BVH skeleton with the profile applied) into a
 // one-range database.
@@ -52,7 +75,9 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
                               const ImportOptions& options);
 
 // Reads BVH files (a directory means every *.bvh in it, sorted by name), checks
-// they share one hierarchy, and builds the database.
+// they share one hierarchy, and builds the database. A file the profile does not
+// fit, one too short for kMinClipFrames at the database rate, or one with a
+// position beyond kMaxAbsPositionM (motion/plausibility.h) is refused naming it.
 MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonProfile& profile,
                           const ImportOptions& options);
 

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include <signal.h>
 #include <unistd.h>
 
 namespace trajaug {
@@ -36,24 +37,90 @@ std::vector<uint8_t> read_binary_file(const std::string& path, int64_t max_bytes
   return read_whole<std::vector<uint8_t>>(path, max_bytes);
 }
 
-void write_file_atomic(const std::string& path, const void* data, size_t size) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) fail("{}: cannot open for writing: {}", tmp, std::strerror(errno));
-    const bool ok = (size == 0 || std::fwrite(data, 1, size, f) == size) && std::fflush(f) == 0 &&
-                    ::fsync(::fileno(f)) == 0;
-    const int err = errno;
-    std::fclose(f);
-    if (!ok) {
-      std::remove(tmp.c_str());
-      fail("{}: write failed: {}", tmp, std::strerror(err));
-    }
+namespace {
+std::string temp_path(const std::string& path) { return path + ".tmp." + std::to_string(::getpid()); }
+
+// The process id in NAME when NAME is PREFIX followed by digits only, else 0.
+long pid_suffix(const std::string& name, const std::string& prefix) {
+  if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) return 0;
+  long pid = 0;
+  for (size_t i = prefix.size(); i < name.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9' || pid > (1L << 40)) return 0;
+    pid = pid * 10 + (name[i] - '0');
   }
+  return pid;
+}
+
+// A process that no longer exists (not "one we may not signal").
+bool process_is_gone(long pid) { return ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH; }
+
+// Writes DATA to PATH.tmp.PID and syncs it; on an error removes it and throws.
+std::string write_temp(const std::string& path, const void* data, size_t size) {
+  remove_stale_temporaries(path);
+  const std::string tmp = temp_path(path);
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) fail("{}: cannot open for writing: {}", tmp, std::strerror(errno));
+  const bool ok = (size == 0 || std::fwrite(data, 1, size, f) == size) && std::fflush(f) == 0 &&
+                  ::fsync(::fileno(f)) == 0;
+  const int err = errno;
+  const bool closed = std::fclose(f) == 0;
+  if (!ok || !closed) {
+    std::remove(tmp.c_str());
+    fail("{}: write failed: {}", tmp, std::strerror(ok ? errno : err));
+  }
+  return tmp;
+}
+
+void rename_into_place(const std::string& tmp, const std::string& path) {
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;
     std::remove(tmp.c_str());
     fail("{}: cannot rename the temporary file into place: {}", path, std::strerror(err));
+  }
+}
+}  // namespace
+
+void remove_stale_temporaries(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+  const std::string prefix = p.filename().string() + ".tmp.";
+  const long self = static_cast<long>(::getpid());
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const long pid = pid_suffix(it->path().filename().string(), prefix);
+    if (pid > 0 && pid != self && process_is_gone(pid)) {
+      std::error_code rm;
+      fs::remove(it->path(), rm);  // best effort: another cleaner may have been first
+    }
+  }
+}
+
+void write_file_atomic(const std::string& path, const void* data, size_t size) {
+  rename_into_place(write_temp(path, data, size), path);
+}
+
+void write_files_together(const std::vector<FileBytes>& files) {
+  if (files.empty()) return;
+  std::vector<std::string> temps;
+  try {
+    for (const FileBytes& f : files) temps.push_back(write_temp(f.path, f.data, f.size));
+    // The first file is the commit mark: the old one goes before any companion
+    // changes, the new one arrives after all of them.
+    std::error_code ec;
+    std::filesystem::remove(files[0].path, ec);
+    if (ec) fail("{}: cannot remove the previous file: {}", files[0].path, ec.message());
+    for (size_t i = files.size(); i-- > 1;) {
+      rename_into_place(temps[i], files[i].path);
+      temps[i].clear();
+    }
+    rename_into_place(temps[0], files[0].path);
+    temps[0].clear();
+  } catch (...) {
+    for (const std::string& t : temps) {
+      if (!t.empty()) std::remove(t.c_str());
+    }
+    throw;
   }
 }
 
@@ -61,6 +128,16 @@ StagedDirectory::StagedDirectory(std::string dir) : dir_(std::move(dir)) {
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   if (ec) fail("{}: cannot create the output directory: {}", dir_, ec.message());
+  // Staging folders of runs killed part-way (their process is gone) go first.
+  const long self = static_cast<long>(::getpid());
+  for (std::filesystem::directory_iterator it(dir_, ec), end; !ec && it != end; it.increment(ec)) {
+    const long pid = pid_suffix(it->path().filename().string(), ".staging.");
+    if (pid > 0 && pid != self && process_is_gone(pid)) {
+      std::error_code rm;
+      std::filesystem::remove_all(it->path(), rm);
+    }
+  }
+  ec.clear();
   staging_ = dir_ + "/.staging." + std::to_string(::getpid());
   std::filesystem::remove_all(staging_, ec);
   std::filesystem::create_directories(staging_, ec);

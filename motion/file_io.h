@@ -1,7 +1,8 @@
 #pragma once
 // File plumbing shared by every format: bounded whole-file reads, atomic writes
 // (PATH.tmp.PID then rename, so a crash never leaves a half-written file under
-// the real name), CRC-32, and little-endian binary writer/reader whose reader
+// the real name; stale temporaries of killed runs are cleaned by the next
+// write), files committed together, CRC-32, and little-endian binary writer/reader whose reader
 // checks every size against what is left and names the file and the fault.
 
 #include <cstdint>
@@ -16,13 +17,37 @@ namespace trajaug {
 
 std::string read_text_file(const std::string& path, int64_t max_bytes);
 std::vector<uint8_t> read_binary_file(const std::string& path, int64_t max_bytes);
+// Writes PATH.tmp.PID, syncs it and renames it to PATH. On an error the
+// temporary is removed; one left by a killed run (PATH.tmp.PID whose process no
+// longer exists) is removed by the next write of PATH (remove_stale_temporaries).
 void write_file_atomic(const std::string& path, const void* data, size_t size);
+
+// Removes PATH.tmp.PID files beside PATH whose process PID no longer exists
+// (kill -9 part-way through a write). Best effort; never throws. A live
+// process's temporary, or this process's own, is left alone.
+void remove_stale_temporaries(const std::string& path);
+
+// Files that belong together, e.g. AUG.tadb and AUG.tadb.controls.csv.
+struct FileBytes {
+  std::string path;
+  const void* data = nullptr;
+  size_t size = 0;
+};
+// Writes files[0] and its companions so that a reader who finds files[0] finds
+// the companions of the same run beside it: every file goes to PATH.tmp.PID
+// first (all written and synced before anything is renamed); then the old
+// files[0] is removed, the companions are renamed into place, and files[0] is
+// renamed last, as the commit mark. An error or a kill part-way leaves no
+// files[0] (companions of this run may stand alone; the next write replaces
+// them); temporaries are removed on an error and by the next write after a kill.
+void write_files_together(const std::vector<FileBytes>& files);
 
 uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
 
 // A set of files that appear in `dir` together or not at all: each is written
 // under DIR/.staging.PID/ and commit() renames them all into DIR. Destroyed
-// without commit (an error part-way), it removes what it staged.
+// without commit (an error part-way), it removes what it staged; the staging
+// folder of a killed run (its PID no longer exists) is removed by the next one.
 class StagedDirectory {
  public:
   explicit StagedDirectory(std::string dir);  // creates DIR if missing; throws Error

@@ -4,6 +4,7 @@
 #include <set>
 
 #include "motion/error.h"
+#include "motion/plausibility.h"
 
 namespace trajaug {
 
@@ -17,9 +18,12 @@ int Skeleton::find(const std::string& name) const {
 int Skeleton::require(const std::string& name, const std::string& context) const {
   const int j = find(name);
   if (j < 0) {
+    // The list is bounded: names are cut and at most 40 are shown.
+    constexpr size_t kListed = 40;
     std::string known;
-    for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-    fail("{}: joint '{}' is not in the skeleton (joints: {})", context, name, known);
+    for (size_t i = 0; i < names.size() && i < kListed; ++i) known += (known.empty() ? "" : ", ") + shorten(names[i]);
+    if (names.size() > kListed) known += fmt::format(", ... ({} more)", names.size() - kListed);
+    fail("{}: joint '{}' is not in the skeleton (joints: {})", context, shorten(name), known);
   }
   return j;
 }
@@ -32,12 +36,16 @@ void Skeleton::validate() const {
   }
   std::set<std::string> seen;
   for (size_t j = 0; j < n; ++j) {
-    if (!seen.insert(names[j]).second) fail("skeleton: duplicate joint name '{}'", names[j]);
+    if (!seen.insert(names[j]).second) fail("skeleton: duplicate joint name '{}'", shorten(names[j]));
     if (parents[j] >= static_cast<int>(j) || parents[j] < -1) {
       fail("skeleton: joint '{}' (index {}) has parent {}: parents must precede children",
-           names[j], j, parents[j]);
+           shorten(names[j]), j, parents[j]);
     }
-    if (!offsets[j].allFinite()) fail("skeleton: joint '{}' has a non-finite offset", names[j]);
+    if (!offsets[j].allFinite()) fail("skeleton: joint '{}' has a non-finite offset", shorten(names[j]));
+    if (!(offsets[j].cwiseAbs().maxCoeff() <= kMaxAbsPositionM)) {
+      fail("skeleton: joint '{}' has offset ({:g}, {:g}, {:g}) m, beyond the plausible +-{:g} m", shorten(names[j]),
+           offsets[j].x(), offsets[j].y(), offsets[j].z(), kMaxAbsPositionM);
+    }
   }
   auto check_role = [&](int idx, const char* role) {
     if (idx < -1 || idx >= static_cast<int>(n)) fail("skeleton: role {} index {} out of range", role, idx);
@@ -55,9 +63,10 @@ void Skeleton::validate() const {
   for (const auto& c : roles.contacts) {
     check_role(c.joint, "contact");
     if (c.joint < 0) fail("skeleton: a contact joint has no joint");
-    if (!std::isfinite(c.height_threshold_m) || c.height_threshold_m < 0.0f) {
-      fail("skeleton: contact joint '{}' has height threshold {}, expected a finite value >= 0", names[c.joint],
-           c.height_threshold_m);
+    if (!std::isfinite(c.height_threshold_m) || c.height_threshold_m < 0.0f ||
+        c.height_threshold_m > kMaxAbsPositionM) {
+      fail("skeleton: contact joint '{}' has height threshold {}, expected a value in [0, {:g}] m",
+           shorten(names[c.joint]), c.height_threshold_m, kMaxAbsPositionM);
     }
   }
   const Vec3& flip = mirror_local_flip;
@@ -70,7 +79,7 @@ void Skeleton::validate() const {
     for (size_t j = 0; j < n; ++j) {
       const int m = mirror[j];
       if (m < 0 || m >= static_cast<int>(n) || mirror[m] != static_cast<int>(j)) {
-        fail("skeleton: mirror map is not a symmetric pairing at joint '{}'", names[j]);
+        fail("skeleton: mirror map is not a symmetric pairing at joint '{}'", shorten(names[j]));
       }
     }
   }

@@ -222,7 +222,7 @@ void SkeletonProfile::apply(Skeleton& s) const {
   for (int j = 0; j < s.num_bones(); ++j) {
     if (s.mirror[s.mirror[j]] != j) {
       fail("{}: the mirror map is not a pairing: '{}' maps to '{}' which maps to '{}'", ctx,
-           s.names[j], s.names[s.mirror[j]], s.names[s.mirror[s.mirror[j]]]);
+           shorten(s.names[j]), shorten(s.names[s.mirror[j]]), shorten(s.names[s.mirror[s.mirror[j]]]));
     }
   }
   s.mirror_local_flip = mirror_local_flip ? *mirror_local_flip : fit_local_flip(s, name);

@@ -63,7 +63,7 @@ struct SkeletonProfile {
   std::string name;
   std::string source;         // file or "embedded:NAME", for messages
   float units_to_m = 0.01f;   // BVH length unit in metres (LaFAN1: cm)
-  float time_scale = 1.0f;    // >1 plays the capture faster on import (LMM reference: 1.1)
+  float time_scale = 1.0f;    // >1 plays the capture faster on import (LMM reference: 1/0.9)
   std::string hips, root_position, root_direction;
   Vec3 root_direction_axis = Vec3::UnitZ();
   std::string left_foot, right_foot, left_toe, right_toe;

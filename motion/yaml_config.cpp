@@ -3,6 +3,8 @@
 #include <charconv>
 #include <cmath>
 
+#include <yaml-cpp/depthguard.h>
+
 #include "motion/error.h"
 
 namespace trajaug {
@@ -19,6 +21,9 @@ YamlMap YamlMap::load_file(const std::string& path) {
     root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
     fail("{}: cannot open the YAML file", path);
+  } catch (const YAML::DeepRecursion& e) {  // its own message says "bad file"
+    fail("{}: line {}: YAML nested {} levels deep; expected a config of a few levels", path, e.mark.line + 1,
+         e.depth());
   } catch (const YAML::Exception& e) {
     fail("{}: line {}: YAML syntax error: {}", path, e.mark.line + 1, e.msg);
   }
@@ -31,6 +36,9 @@ YamlMap YamlMap::load_string(const std::string& text, const std::string& source)
   YAML::Node root;
   try {
     root = YAML::Load(text);
+  } catch (const YAML::DeepRecursion& e) {
+    fail("{}: line {}: YAML nested {} levels deep; expected a config of a few levels", source, e.mark.line + 1,
+         e.depth());
   } catch (const YAML::Exception& e) {
     fail("{}: line {}: YAML syntax error: {}", source, e.mark.line + 1, e.msg);
   }

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Draws stick figures of a BVH take (side and top views) to a PNG, for looking at motion.
 
 usage: plot_bvh.py FILE.bvh --start S --count N --step K --out OUT.png

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Figure 5 of the paper: the sampled 1 s future root paths of several datasets,
 side by side, each in the character's frame (the character at the origin, facing
 up), with the direction density below and the coverage std in the title.

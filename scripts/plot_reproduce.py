@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """The figures of `trajaug reproduce OUT`, drawn from the files it wrote.
 
   OUT/figures/coverage.png        Figure 5: the 1 s future root paths and the

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Training curves of `trajaug train lmm` (and later trainers): one panel per
 loss log, the total loss and every weighted term against the iteration, on a
 log scale.

@@ -1,9 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
+#include <unistd.h>
+
 #include "augment/synthesis.h"
+#include "augment/control_generator.h"
 #include "eval/foot_skating.h"
 #include "motion/database_builder.h"
 #include "motion/error.h"
+#include "motion/file_io.h"
 #include "motion/synth/synth_capture.h"
 #include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
@@ -115,6 +121,34 @@ TEST(Augment, OptionsAreValidated) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("walk_forwrd"), std::string::npos) << e.what();
   }
+}
+
+// `trajaug augment` writes AUG.tadb and AUG.tadb.controls.csv: whoever finds
+// the database finds its own controls. When the controls cannot be written,
+// no database stands there (not the new one, not a previous run's).
+TEST(Augment, OutputsAreCommittedTogether) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("trajaug_aug_commit_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string out = (dir / "aug.tadb").string();
+  const AugmentResult r = augment_database(small_source(), small_options(2));
+  save_augmented(out, r.database, r.controls);
+  EXPECT_EQ(load_tadb(out).num_frames, r.database.num_frames);
+  const ControlTrajectory all = concatenated_controls(r.controls, r.database.fps);
+  EXPECT_EQ(read_text_file(out + ".controls.csv", 1 << 30), controls_csv(all));
+  int frames = 0;
+  for (const ControlTrajectory& c : r.controls) frames += c.num_frames();
+  EXPECT_EQ(all.num_frames(), frames);
+
+  fs::remove(out + ".controls.csv");
+  fs::create_directories(out + ".controls.csv/blocker");  // the controls cannot be renamed into place
+  EXPECT_THROW(save_augmented(out, r.database, r.controls), Error);
+  EXPECT_FALSE(fs::exists(out)) << "a database without its controls";
+  for (const auto& e : fs::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+  }
+  fs::remove_all(dir);
 }
 
 }  // namespace

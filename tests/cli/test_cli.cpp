@@ -579,3 +579,102 @@ TEST(CliPipeline, InfoPrintsTheContactThresholds) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------- hardening (issue 12)
+
+namespace {
+
+struct SplitRun {
+  int code = -1;
+  std::string out, err;
+};
+
+// Runs the binary with stdout and stderr captured apart.
+SplitRun run_split(const std::string& args, const std::string& dir) {
+  const std::string out = dir + "/stdout.txt", err = dir + "/stderr.txt";
+  const std::string cmd = std::string(TRAJAUG_BINARY) + " " + args + " >" + out + " 2>" + err;
+  const int status = std::system(cmd.c_str());
+  SplitRun r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = read_all(out);
+  r.err = read_all(err);
+  return r;
+}
+
+TEST(CliStreams, ErrorsAndUsageGoToStderrResultsToStdout) {
+  const std::string dir = temp_dir("streams");
+  const std::string profile = std::string(TRAJAUG_SOURCE_DIR) + "/tests/data/two_joint_profile.yaml";
+  std::ofstream(dir + "/good.bvh") << good_bvh();
+  std::ofstream(dir + "/bad.bvh") << replace(good_bvh(), "Frames: 2", "Frames: two");
+  const SplitRun bad = run_split("info " + dir + "/bad.bvh", dir);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_EQ(bad.out, "") << "an error on stdout";
+  EXPECT_NE(bad.err.find("bad.bvh:17"), std::string::npos) << bad.err;
+  const SplitRun usage = run_split("import", dir);
+  EXPECT_EQ(usage.code, 2);
+  EXPECT_EQ(usage.out, "") << "usage text on stdout";
+  EXPECT_NE(usage.err.find("--help"), std::string::npos) << usage.err;
+  const SplitRun good = run_split("info " + dir + "/good.bvh --profile " + profile, dir);
+  EXPECT_EQ(good.code, 0) << good.err;
+  EXPECT_NE(good.out.find("2 frames"), std::string::npos) << good.out;
+  // A log line (here the error of a too-short take) is not a result either.
+  const SplitRun imp = run_split("--log-level info import " + dir + "/good.bvh --profile " + profile + " --out " + dir +
+                                 "/x.tadb", dir);
+  EXPECT_EQ(imp.out.find("[error]"), std::string::npos) << imp.out;
+  EXPECT_NE(imp.err.find(dir + "/good.bvh"), std::string::npos) << imp.err;
+}
+
+TEST(CliErrors, ZeroLengthDatabaseIsABrokenDatabaseNotAnEmptyBvh) {
+  const std::string dir = temp_dir("zero_tadb");
+  std::ofstream(dir + "/empty.tadb").flush();
+  const CliRun r = run("info " + dir + "/empty.tadb");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find(dir + "/empty.tadb"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(".tadb header"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("HIERARCHY"), std::string::npos) << r.output;
+}
+
+// Refusals that did not name the file: a profile role the file lacks, a clip
+// too short for the database rate.
+TEST(CliErrors, ImportRefusalsNameTheFile) {
+  const std::string dir = temp_dir("refusals");
+  const std::string two_joint = std::string(TRAJAUG_SOURCE_DIR) + "/tests/data/two_joint_profile.yaml";
+  std::ofstream(dir + "/take.bvh") << good_bvh();
+  const CliRun role = run("import " + dir + "/take.bvh --profile lafan1 --out " + dir + "/a.tadb");
+  EXPECT_EQ(role.code, 1);
+  EXPECT_NE(role.output.find(dir + "/take.bvh: profile 'lafan1'"), std::string::npos) << role.output;
+  std::ofstream(dir + "/one.bvh") << replace(replace(good_bvh(), "Frames: 2", "Frames: 1"), "1 90 0 0 0 0 0 0 0\n", "");
+  const CliRun one = run("import " + dir + "/one.bvh --profile " + two_joint + " --out " + dir + "/b.tadb");
+  EXPECT_EQ(one.code, 1);
+  EXPECT_NE(one.output.find(dir + "/one.bvh: 1 frame(s)"), std::string::npos) << one.output;
+  EXPECT_NE(one.output.find("at least 8"), std::string::npos) << one.output;
+  // A BVH in metres whose position passes the parser's file-unit bound but
+  // not the database's metre bound.
+  std::ofstream(dir + "/metres.yaml") << replace(read_all(two_joint), "units_to_m: 0.01", "units_to_m: 1");
+  std::ofstream(dir + "/far.bvh") << replace(good_bvh(), "1 90 0 0", "5000000 90 0 0");
+  const CliRun far = run("import " + dir + "/far.bvh --profile " + dir + "/metres.yaml --out " + dir + "/c.tadb");
+  EXPECT_EQ(far.code, 1);
+  EXPECT_NE(far.output.find(dir + "/far.bvh: frame 2 joint 'Hips'"), std::string::npos) << far.output;
+  for (const char* out : {"a.tadb", "b.tadb", "c.tadb"}) EXPECT_FALSE(std::filesystem::exists(dir + "/" + out));
+}
+
+}  // namespace
+
+namespace {
+
+// `#!/usr/bin/env python3` finds whichever python3 is first on PATH, which need
+// not be Debian's (the one scripts/setup.sh gives matplotlib).
+TEST(Scripts, PlotScriptsRunDebiansPython) {
+  int scripts = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(TRAJAUG_SOURCE_DIR) + "/scripts")) {
+    if (e.path().extension() != ".py") continue;
+    std::ifstream in(e.path());
+    std::string first;
+    std::getline(in, first);
+    EXPECT_EQ(first, "#!/usr/bin/python3") << e.path();
+    ++scripts;
+  }
+  EXPECT_GE(scripts, 5);
+}
+
+}  // namespace

@@ -787,3 +787,110 @@ TEST(BvhErrors, FrameTimeOutsideTheSupportedRange) {
 
 }  // namespace
 }  // namespace trajaug
+
+// ---------------------------------------------------------------- hardening (issue 12)
+
+namespace trajaug {
+namespace {
+
+// Root A (6 channels) with child Leg (3 channels) ending in an End Site.
+std::string two_joint_bvh(const std::string& frame, const std::string& leg_name = "Leg",
+                          const std::string& leg_offset = "0 -40 0") {
+  return "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation "
+         "Xrotation\n JOINT " + leg_name + "\n {\n  OFFSET " + leg_offset + "\n  CHANNELS 3 Zrotation Yrotation Xrotation\n"
+         "  End Site\n  {\n   OFFSET 0 -10 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.0333333\n"
+         "0 90 0 0 0 0 0 0 0\n" + frame + "\n";
+}
+
+std::string bvh_error(const std::string& text) {
+  try {
+    parse_bvh(text, "hostile.bvh");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected trajaug::Error";
+  return "";
+}
+
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+TEST(BvhPlausibility, AbsurdPositionChannelIsRefusedNamingFrameJointAndChannel) {
+  EXPECT_NO_THROW(parse_bvh(two_joint_bvh("1 2 3 720 -1440 5 1 2 3"), "ok.bvh"));
+  const std::string msg = bvh_error(two_joint_bvh("1 3e38 3 0 0 0 0 0 0"));
+  for (const char* part : {"hostile.bvh:", "frame 2", "value 2", "'A'", "Yposition", "plausible"}) {
+    EXPECT_TRUE(contains(msg, part)) << part << " missing from: " << msg;
+  }
+}
+
+TEST(BvhPlausibility, AbsurdRotationChannelIsRefused) {
+  const std::string msg = bvh_error(two_joint_bvh("0 0 0 0 0 0 0 -2e7 0"));
+  for (const char* part : {"frame 2", "value 8", "'Leg'", "Yrotation", "degrees"}) {
+    EXPECT_TRUE(contains(msg, part)) << part << " missing from: " << msg;
+  }
+}
+
+TEST(BvhPlausibility, AbsurdOffsetIsRefused) {
+  const std::string msg = bvh_error(two_joint_bvh("0 0 0 0 0 0 0 0 0", "Leg", "0 -3e38 0"));
+  for (const char* part : {"hostile.bvh:", "'Leg'", "OFFSET", "plausible"}) {
+    EXPECT_TRUE(contains(msg, part)) << part << " missing from: " << msg;
+  }
+}
+
+// A 10 MB joint name must not become a 10 MB message.
+TEST(BvhMessages, HugeJointNameIsRefusedWithAShortMessage) {
+  const std::string name(10 << 20, 'n');
+  const std::string msg = bvh_error(two_joint_bvh("0 0 0 0 0 0 0 0 0", name));
+  EXPECT_LT(msg.size(), 500u) << msg.substr(0, 500);
+  EXPECT_TRUE(contains(msg, "hostile.bvh:")) << msg.substr(0, 500);
+  EXPECT_TRUE(contains(msg, std::to_string(name.size()) + " bytes")) << msg.substr(0, 500);
+  // A long name in another error (a duplicate) is cut too.
+  const std::string long_name(3000, 'd');
+  std::string dup = two_joint_bvh("0 0 0 0 0 0 0 0 0", long_name);
+  dup.replace(dup.find("ROOT A"), 6, "ROOT " + long_name);
+  const std::string dmsg = bvh_error(dup);
+  EXPECT_TRUE(contains(dmsg, "duplicate")) << dmsg.substr(0, 300);
+  EXPECT_LT(dmsg.size(), 300u);
+}
+
+TEST(SkeletonMessages, MissingJointListIsBounded) {
+  Skeleton s;
+  for (int j = 0; j < 500; ++j) {
+    s.names.push_back(std::string(5000, 'a') + std::to_string(j));
+    s.parents.push_back(j - 1);
+    s.offsets.push_back(Vec3::Zero());
+  }
+  try {
+    s.require(std::string(1 << 20, 'q'), "profile 'x'");
+    ADD_FAILURE() << "expected trajaug::Error";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_LT(msg.size(), 8000u);
+    EXPECT_TRUE(contains(msg, "460 more")) << msg.substr(0, 300);
+  }
+  EXPECT_EQ(shorten("short"), "short");
+  EXPECT_EQ(shorten(std::string(100, 'x'), 10), "xxxxxxxxxx... (100 bytes)");
+  EXPECT_EQ(shorten("\xc3\xa9\xc3\xa9", 3), "\xc3\xa9... (4 bytes)");  // never half a character
+}
+
+// Exported End Sites continue the leaf's bone; zero ones make viewers warn.
+TEST(BvhWrite, EndSitesHaveRealOffsets) {
+  Skeleton skel;
+  skel.names = {"Root", "Leg", "Stub"};
+  skel.parents = {-1, 0, 0};
+  skel.offsets = {Vec3::Zero(), Vec3(0.0f, -0.4f, 0.1f), Vec3::Zero()};
+  Clip clip;
+  clip.fps = 30.0f;
+  clip.resize(2, 3);
+  const BvhFile bvh = clip_to_bvh(skel, clip, 0.01f, EulerOrder::parse("ZYX"));
+  ASSERT_TRUE(bvh.joints[1].has_end_site);
+  ASSERT_TRUE(bvh.joints[2].has_end_site);
+  EXPECT_FALSE(bvh.joints[0].has_end_site);
+  EXPECT_LT((bvh.joints[1].end_site - Vec3(0.0f, -40.0f, 10.0f)).norm(), 1e-4f);
+  EXPECT_LT((bvh.joints[2].end_site - Vec3(0.0f, 5.0f, 0.0f)).norm(), 1e-4f);
+  // And they survive the text.
+  const BvhFile back = parse_bvh(format_bvh(bvh), "end.bvh");
+  EXPECT_GT(back.joints[1].end_site.norm(), 1.0f);
+}
+
+}  // namespace
+}  // namespace trajaug

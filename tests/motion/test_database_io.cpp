@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "motion/bvh.h"
@@ -26,6 +28,7 @@
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "motion/holden_io.h"
+#include "motion/plausibility.h"
 #include "motion/skeleton_profile.h"
 #include "motion/tadb_io.h"
 
@@ -769,6 +772,153 @@ TEST(TadbIo, PhasesRoundTripAndInconsistentPhasesAreRefused) {
   expect_error([&] { save_tadb(path, db); }, {"phase"});
   db.phases.phase[3] = 0.25f;  // now the manifold disagrees
   expect_error([&] { save_tadb(path, db); }, {"manifold"});
+}
+
+}  // namespace
+}  // namespace trajaug
+
+// ---------------------------------------------------------------- hardening (issue 12)
+
+namespace trajaug {
+namespace {
+
+// Bytes of `db` with the one float equal to `sentinel` replaced by `value` and
+// the CRC fixed, so only the content checks can refuse it.
+std::vector<uint8_t> planted(const MotionDatabase& db, float sentinel, float value) {
+  std::vector<uint8_t> bytes = serialize_tadb(db);
+  size_t found = 0, at = 0;
+  for (size_t i = 16; i + 4 <= bytes.size() - 4; ++i) {
+    if (std::memcmp(bytes.data() + i, &sentinel, 4) == 0) {
+      ++found;
+      at = i;
+    }
+  }
+  EXPECT_EQ(found, 1u);
+  std::memcpy(bytes.data() + at, &value, 4);
+  const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
+  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+  return bytes;
+}
+
+// 3e38 is finite: without the bound it loads and turns into inf downstream.
+TEST(Plausibility, AbsurdPositionInATadbIsRefusedNamingFileFrameAndBone) {
+  TempDir dir;
+  const std::string path = dir.file("huge.tadb");
+  MotionDatabase db = capture_db();
+  const int frame = db.num_frames / 3;
+  db.bone_positions[db.index(frame, 5)].z() = 4321.125f;
+  write_bytes(path, planted(db, 4321.125f, 3.0e38f));
+  expect_error([&] { load_tadb(path); },
+               {path, "frame " + std::to_string(frame), "'" + db.skeleton.names[5] + "'", "position", "plausible"},
+               {"CRC"});
+}
+
+TEST(Plausibility, AbsurdVelocitiesInATadbAreRefused) {
+  TempDir dir;
+  const std::string path = dir.file("fast.tadb");
+  MotionDatabase db = capture_db();
+  db.bone_velocities[db.index(4, 2)].x() = 4321.125f;
+  write_bytes(path, planted(db, 4321.125f, 1.0e30f));
+  expect_error([&] { load_tadb(path); }, {path, "frame 4", "velocity", "plausible"});
+  db = capture_db();
+  db.bone_angular_velocities[db.index(6, 3)].y() = 4321.125f;
+  write_bytes(path, planted(db, 4321.125f, 1.0e30f));
+  expect_error([&] { load_tadb(path); }, {path, "frame 6", "angular velocity", "plausible"});
+}
+
+TEST(Plausibility, AbsurdFrameRateInATadbIsRefusedNamingTheFile) {
+  TempDir dir;
+  const std::string path = dir.file("fps.tadb");
+  MotionDatabase db = capture_db();
+  db.fps = 4321.125f;  // the only float of this value: fps sits before the frames
+  // The bone arrays hold other floats; a fresh sentinel search must find one.
+  write_bytes(path, planted(db, 4321.125f, 1.0e30f));
+  expect_error([&] { load_tadb(path); }, {path, "frame rate", "1e+30", "plausible"});
+  // The in-memory check says the same.
+  db.fps = 0.5f;
+  expect_error([&] { db.validate(); }, {"frame rate", "plausible"});
+}
+
+TEST(Plausibility, AbsurdSkeletonOffsetIsRefused) {
+  MotionDatabase db = capture_db();
+  db.skeleton.offsets[3].y() = 3.0e38f;
+  expect_error([&] { db.validate(); }, {"offset", "'" + db.skeleton.names[3] + "'", "plausible"});
+}
+
+// ---------------------------------------------------------------- temporaries
+
+// The pid of a process that has exited and been reaped.
+pid_t dead_pid() {
+  const pid_t pid = ::fork();
+  if (pid == 0) ::_exit(0);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return pid;
+}
+
+TEST(FileIo, StaleTemporaryOfADeadProcessIsRemovedByTheNextWrite) {
+  TempDir dir;
+  const std::string path = dir.file("out.bin");
+  const std::string stale = path + ".tmp." + std::to_string(dead_pid());
+  const std::string live = path + ".tmp.1";                      // init: alive
+  const std::string other = dir.file("other.bin.tmp.") + std::to_string(dead_pid());  // another file's
+  const std::string odd = path + ".tmp.12ab";                    // not ours
+  for (const std::string& p : {stale, live, other, odd}) write_bytes(p, {1, 2, 3});
+  write_file_atomic(path, "x", 1);
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_TRUE(fs::exists(live));
+  EXPECT_TRUE(fs::exists(other));
+  EXPECT_TRUE(fs::exists(odd));
+  EXPECT_EQ(read_bytes(path), std::vector<uint8_t>{'x'});
+}
+
+TEST(FileIo, FailedWriteRemovesItsTemporary) {
+  TempDir dir;
+  // The rename fails: a directory stands under the real name.
+  const std::string path = dir.file("blocked");
+  fs::create_directories(path + "/inside");
+  expect_error([&] { write_file_atomic(path, "x", 1); }, {path, "rename"});
+  EXPECT_FALSE(has_temporary(dir));
+}
+
+TEST(StagedDirectory, StagingFolderOfADeadProcessIsRemoved) {
+  TempDir dir;
+  const std::string stale = dir.file(".staging." + std::to_string(dead_pid()));
+  const std::string live = dir.file(".staging.1");
+  fs::create_directories(stale);
+  fs::create_directories(live);
+  write_bytes(stale + "/a.bvh", {1});
+  {
+    StagedDirectory staged(dir.path().string());
+    write_file_atomic(staged.path("b.txt"), "y", 1);
+    staged.commit();
+  }
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_TRUE(fs::exists(live));
+  EXPECT_TRUE(fs::exists(dir.file("b.txt")));
+}
+
+// ---------------------------------------------------------------- files together
+
+TEST(FileIo, FilesWrittenTogetherAppearTogether) {
+  TempDir dir;
+  const std::string a = dir.file("a.tadb"), b = dir.file("a.tadb.controls.csv");
+  write_files_together({{a, "new-a", 5}, {b, "new-b", 5}});
+  EXPECT_EQ(read_bytes(a).size(), 5u);
+  EXPECT_EQ(read_bytes(b).size(), 5u);
+  EXPECT_FALSE(has_temporary(dir));
+}
+
+// The companion cannot be renamed into place: the main file must not stand
+// without it (nor the previous run's main file beside the wrong companion).
+TEST(FileIo, FailedCompanionLeavesNoMainFile) {
+  TempDir dir;
+  const std::string a = dir.file("a.tadb"), b = dir.file("a.tadb.controls.csv");
+  write_file_atomic(a, "old-a", 5);
+  fs::create_directories(b + "/blocker");
+  expect_error([&] { write_files_together({{a, "new-a", 5}, {b, "new-b", 5}}); }, {b});
+  EXPECT_FALSE(fs::exists(a));
+  EXPECT_FALSE(has_temporary(dir));
 }
 
 }  // namespace

@@ -24,6 +24,7 @@
 #include "motion/error.h"
 #include "motion/skeleton.h"
 #include "motion/skeleton_profile.h"
+#include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
 #include "tests/error_of.h"
 
@@ -790,6 +791,79 @@ TEST(SkeletonProfile, EmbeddedTextIsTheProfileItLoads) {
   EXPECT_EQ(SkeletonProfile::load("cmu").name, YamlMap::load_string(text, "cmu").string("name", ""));
   EXPECT_TRUE(SkeletonProfile::embedded_text("no-such-profile").empty());
   EXPECT_NE(SkeletonProfile::embedded_text("lafan1"), text);
+}
+
+}  // namespace
+}  // namespace trajaug
+
+// ---------------------------------------------------------------- Holden-compatible import (issue 12)
+
+namespace trajaug {
+namespace {
+
+// A two-joint take (tests/data/two_joint_profile.yaml) of `frames` 30 Hz
+// frames, walking forward, saved under one of Holden's take names.
+std::string holden_take(const std::string& stem, int frames) {
+  std::string text =
+      "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation "
+      "Xrotation\n  JOINT Leg\n  {\n    OFFSET 0 -40 0\n    CHANNELS 3 Zrotation Yrotation Xrotation\n"
+      "    End Site\n    {\n      OFFSET 0 -40 0\n    }\n  }\n}\nMOTION\nFrames: " + std::to_string(frames) +
+      "\nFrame Time: 0.033333\n";
+  for (int f = 0; f < frames; ++f) {
+    text += fmt::format("{:.4f} 90 {:.4f} 0 0 0 {:.4f} 0 0\n", 0.3 * std::sin(0.05 * f), 4.0 * f,
+                        25.0 * std::sin(0.4 * f));
+  }
+  const std::string dir = temp_path("holden_" + std::to_string(frames));
+  std::filesystem::create_directories(dir);
+  write_text(dir + "/" + stem + ".bvh", text);
+  return dir + "/" + stem + ".bvh";
+}
+
+const SkeletonProfile& two_joint() {
+  static const SkeletonProfile p =
+      SkeletonProfile::load(std::string(TRAJAUG_SOURCE_DIR) + "/tests/data/two_joint_profile.yaml");
+  return p;
+}
+
+TEST(ImportHolden, CropsToHisRangeAndPlaysOneOverPointNineFaster) {
+  const std::string take = holden_take("pushAndStumble1_subject5", 400);
+  ImportOptions holden;
+  holden.holden_compatible = true;
+  const MotionDatabase db = import_bvh({take}, two_joint(), holden);
+  // His sample count: int(0.9 * (2n - 1)) for n = 351 - 194 source frames.
+  EXPECT_EQ(db.num_frames, static_cast<int>(0.9 * (2 * (351 - 194) - 1)));
+  // The same as cropping the file by hand and importing with time_scale 1/0.9.
+  BvhFile bvh = read_bvh(take);
+  const int nch = bvh.num_channels;
+  bvh.values.assign(bvh.values.begin() + 194 * nch, bvh.values.begin() + 351 * nch);
+  bvh.num_frames = 351 - 194;
+  const std::string cropped_dir = temp_path("holden_cropped");
+  std::filesystem::create_directories(cropped_dir);
+  write_bvh(cropped_dir + "/pushAndStumble1_subject5.bvh", bvh);
+  SkeletonProfile scaled = two_joint();
+  scaled.time_scale = kHoldenTimeScale;
+  const MotionDatabase by_hand = import_bvh({cropped_dir + "/pushAndStumble1_subject5.bvh"}, scaled, ImportOptions{});
+  EXPECT_TRUE(serialize_tadb(db) == serialize_tadb(by_hand));
+  // Without the option the whole take at the profile's rate.
+  EXPECT_EQ(import_bvh({take}, two_joint(), ImportOptions{}).num_frames, 2 * 400 - 1);
+  // And it is a config key.
+  EXPECT_TRUE(ImportOptions::from_yaml(YamlMap::load_string("holden_compatible: true", "c.yaml"), {}).holden_compatible);
+}
+
+TEST(ImportHolden, RefusesOtherTakesShortTakesAndAScaledProfile) {
+  ImportOptions holden;
+  holden.holden_compatible = true;
+  // Shorter than his walk range [80, 7791).
+  std::string msg = error_of([&] { import_bvh({holden_take("walk1_subject5", 400)}, two_joint(), holden); });
+  EXPECT_TRUE(has(msg, "walk1_subject5.bvh")) << msg;
+  EXPECT_TRUE(has(msg, "7791")) << msg;
+  msg = error_of([&] { import_bvh({holden_take("dance1_subject2", 400)}, two_joint(), holden); });
+  EXPECT_TRUE(has(msg, "dance1_subject2")) << msg;
+  EXPECT_TRUE(has(msg, "run1_subject5")) << msg;
+  SkeletonProfile scaled = two_joint();
+  scaled.time_scale = 1.1f;
+  msg = error_of([&] { import_bvh({holden_take("pushAndStumble1_subject5", 400)}, scaled, holden); });
+  EXPECT_TRUE(has(msg, "time_scale")) << msg;
 }
 
 }  // namespace

@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <string>
+
+#include <unistd.h>
 
 #include "motion/error.h"
 #include "motion/yaml_config.h"
@@ -60,6 +64,30 @@ TEST(Yaml, MissingKeyOfAnAbsentSectionHasNoBogusLine) {
 TEST(Yaml, SyntaxErrorNamesFileAndLine) {
   const std::string e = error_of([] { YamlMap::load_string("a: [1, 2\nb: 3\n", "bad.yaml"); });
   EXPECT_NE(e.find("bad.yaml: line"), std::string::npos) << e;
+}
+
+// yaml-cpp's own message for this is "bad file".
+TEST(Yaml, DeepNestingSaysSoAndNamesTheFile) {
+  const std::string deep = "import:\n  fps: " + std::string(3000, '[') + std::string(3000, ']') + "\n";
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("trajaug_deep_" + std::to_string(::getpid()) + ".yaml")).string();
+  std::ofstream(path) << deep;
+  for (int from_file = 0; from_file < 2; ++from_file) {
+    try {
+      if (from_file) {
+        YamlMap::load_file(path);
+      } else {
+        YamlMap::load_string(deep, "deep.yaml");
+      }
+      ADD_FAILURE() << "expected trajaug::Error";
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(from_file ? path : "deep.yaml"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("nested"), std::string::npos) << msg;
+      EXPECT_EQ(msg.find("bad file"), std::string::npos) << msg;
+    }
+  }
+  std::filesystem::remove(path);
 }
 
 }  // namespace
