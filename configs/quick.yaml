@@ -45,8 +45,10 @@ mann:
   width: 512
   epochs: 20
   restart_epochs: 10
-  # One budget for every dataset: 8000 batches of 32, one cosine decay.
-  iterations: 8000
+  # One budget for every dataset, one cosine decay: 2000 batches of 32 runs of
+  # 4 frames (rollout_frames, the default), as many predictions as 8000
+  # teacher-forced batches.
+  iterations: 2000
 reproduce:
   # `scripts/run.sh`: Table 1 on the embedded procedural capture. Paths are
   # relative to this file.

@@ -10,6 +10,7 @@ namespace trajaug {
 MannTrainOptions MannTrainOptions::from_yaml(const YamlMap& m, MannTrainOptions d) {
   m.expect_keys({"experts", "gating_hidden", "width", "layers", "dropout", "epochs", "iterations", "batch_size", "learning_rate",
                  "weight_decay", "restart_epochs", "restart_mult", "foot_skating_weight", "bone_length_weight",
+                 "gating_phase_noise", "gating_amplitude_noise", "pose_noise", "rollout_frames",
                  "checkpoint_every", "log_every", "seed"});
   d.experts = m.integer("experts", d.experts, 1, 64);
   d.gating_hidden = m.integer("gating_hidden", d.gating_hidden, 1, 4096);
@@ -26,6 +27,10 @@ MannTrainOptions MannTrainOptions::from_yaml(const YamlMap& m, MannTrainOptions 
   d.restart_mult = static_cast<float>(m.number("restart_mult", d.restart_mult, 1.0, 100.0));
   d.foot_skating_weight = static_cast<float>(m.number("foot_skating_weight", d.foot_skating_weight, 0.0, 1e6));
   d.bone_length_weight = static_cast<float>(m.number("bone_length_weight", d.bone_length_weight, 0.0, 1e6));
+  d.gating_phase_noise = static_cast<float>(m.number("gating_phase_noise", d.gating_phase_noise, 0.0, 0.5));
+  d.gating_amplitude_noise = static_cast<float>(m.number("gating_amplitude_noise", d.gating_amplitude_noise, 0.0, 2.0));
+  d.pose_noise = static_cast<float>(m.number("pose_noise", d.pose_noise, 0.0, 10.0));
+  d.rollout_frames = m.integer("rollout_frames", d.rollout_frames, 1, 60);
   d.checkpoint_every = m.integer64("checkpoint_every", d.checkpoint_every, 1, int64_t{1} << 40);
   d.log_every = m.integer("log_every", d.log_every, 1, 1 << 24);
   d.seed = static_cast<uint64_t>(m.integer64("seed", static_cast<int64_t>(d.seed), 0, int64_t{1} << 53));
@@ -43,14 +48,28 @@ void MannTrainOptions::validate() const {
   }
   if (!(dropout >= 0.0f && dropout < 1.0f)) fail("mann: dropout {} must be in [0, 1)", dropout);
   if (!(restart_mult >= 1.0f)) fail("mann: restart multiplier {} must be at least 1", restart_mult);
+  if (!(gating_phase_noise >= 0.0f && gating_phase_noise <= 0.5f)) {
+    fail("mann: gating_phase_noise {} must be in [0, 0.5] cycles", gating_phase_noise);
+  }
+  if (!(gating_amplitude_noise >= 0.0f && gating_amplitude_noise <= 2.0f)) {
+    fail("mann: gating_amplitude_noise {} must be in [0, 2]", gating_amplitude_noise);
+  }
+  if (!(pose_noise >= 0.0f && pose_noise <= 10.0f)) fail("mann: pose_noise {} must be in [0, 10]", pose_noise);
+  if (rollout_frames < 1 || rollout_frames > 60) fail("mann: rollout_frames {} must be in [1, 60]", rollout_frames);
 }
 
 std::string MannTrainOptions::signature() const {
   return fmt::format(
       "mann experts={} gating={} hidden=[{}] dropout={:a} batch={} lr={:a} wd={:a} restart={} mult={:a} fs={:a} bl={:a} "
-      "seed={} iterations={}",
+      "seed={} iterations={}{}{}",
       experts, gating_hidden, fmt::join(hidden, ","), dropout, batch_size, learning_rate, weight_decay, restart_epochs,
-      restart_mult, foot_skating_weight, bone_length_weight, seed, iterations);
+      restart_mult, foot_skating_weight, bone_length_weight, seed, iterations,
+      // Absent when off: a signature (and the stage cache keyed on it) of a
+      // run without noise stays what it was.
+      gating_phase_noise > 0.0f || gating_amplitude_noise > 0.0f || pose_noise > 0.0f
+          ? fmt::format(" noise=[{:a},{:a},{:a}]", gating_phase_noise, gating_amplitude_noise, pose_noise)
+          : std::string(),
+      rollout_frames > 1 ? fmt::format(" rollout={}", rollout_frames) : std::string());
 }
 
 }  // namespace trajaug

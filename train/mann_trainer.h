@@ -35,6 +35,26 @@ struct MannTrainOptions {
   float restart_mult = 2.0f;
   float foot_skating_weight = 0.1f;
   float bone_length_weight = 0.001f;
+  // Training-side robustness (issue 11): the run-time controller feeds the
+  // net its own predictions, so it must cope with inputs a little off the
+  // data. Each batch (deterministic in the step) perturbs, before the
+  // network sees them:
+  //  - the gating input: each sample's phase channel c is rotated by
+  //    N(0, gating_phase_noise) cycles and its amplitude scaled by
+  //    exp(N(0, gating_amplitude_noise)), the same for the 13 window samples
+  //    (a phase that runs a little ahead or behind, a stride a little larger);
+  //  - the pose input: N(0, pose_noise) added to each normalised pose column.
+  // 0 disables each. The defaults are the measured ones of
+  // docs/DECISIONS.md ("MANN training for its own feedback").
+  float gating_phase_noise = 0.05f;
+  float gating_amplitude_noise = 0.3f;
+  float pose_noise = 0.0f;
+  // > 1: each batch item is a run of this many consecutive frames; the net
+  // predicts them one after another, fed its own predicted pose (as at run
+  // time; the gradient flows through the feedback), and the loss is the mean
+  // over the run. 1: teacher forcing (each pair alone, the paper's). Costs K
+  // forward and backward passes per iteration.
+  int rollout_frames = 4;
   int64_t checkpoint_every = 5000;
   int log_every = 100;
   uint64_t seed = 1234;
@@ -42,7 +62,9 @@ struct MannTrainOptions {
 
   // Section `mann:` with keys experts, gating_hidden, width, layers, dropout,
   // epochs, iterations, batch_size, learning_rate, weight_decay, restart_epochs,
-  // restart_mult, foot_skating_weight, bone_length_weight, checkpoint_every,
+  // restart_mult, foot_skating_weight, bone_length_weight,
+  // gating_phase_noise, gating_amplitude_noise, pose_noise, rollout_frames,
+  // checkpoint_every,
   // log_every, seed.
   static MannTrainOptions from_yaml(const YamlMap& m, MannTrainOptions defaults);
   void validate() const;

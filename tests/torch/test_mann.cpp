@@ -12,6 +12,8 @@
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "motion/progress.h"
+#include "motion/random.h"
+#include "motion/yaml_config.h"
 #include "motion/synth/synth_capture.h"
 #include "train/checkpoint.h"
 #include "train/mann_trainer.h"
@@ -158,6 +160,138 @@ TEST(Mann, TrainsAndTheControllerFollowsTheRecordedSteering) {
   EXPECT_LT(len_err / n, 0.05);
   EXPECT_GT(travelled, 20.0);  // it moved along the 2.5 minutes of steering
   std::filesystem::remove_all(dir);
+}
+
+// How much the net's normalised output moves when its inputs are disturbed as
+// the run time disturbs them: the fed-back pose off by `pose_sigma` std, or
+// every phase amplitude scaled by `amplitude_scale`. Mean over pairs and
+// the predicted pose's values of |dy| / std.
+double sensitivity(const MannNet& net, const MannDataset& data, float pose_sigma, float amplitude_scale) {
+  const MannLayout& l = net.layout;
+  Random rng(77);
+  const int xs = l.x_size(), gs = l.g_size(), ys = l.y_size(), pose_at = xs - l.pose_size();
+  std::vector<float> x(xs), g(gs), y0(ys), y1(ys);
+  double sum = 0.0;
+  long n = 0;
+  for (int i = 0; i < data.size(); i += 7) {
+    std::copy_n(data.x.data() + static_cast<size_t>(i) * xs, xs, x.data());
+    std::copy_n(data.g.data() + static_cast<size_t>(i) * gs, gs, g.data());
+    net.evaluate(x.data(), g.data(), y0.data());
+    for (int c = pose_at; c < xs; ++c) x[c] += pose_sigma * net.x_std[c] * static_cast<float>(rng.normal());
+    for (float& v : g) v *= amplitude_scale;
+    net.evaluate(x.data(), g.data(), y1.data());
+    for (int c = 0; c < l.pose_size(); ++c) sum += std::abs(y1[c] - y0[c]) / net.y_std[c];
+    n += l.pose_size();
+  }
+  return sum / n;
+}
+
+// The error of the net's predicted pose when it runs on its own for `steps`
+// frames from a data frame, fed its own pose (as at run time) with the data's
+// trajectory and phases: mean |y - data| / std over the pose values.
+double rollout_error(const MannNet& net, const MannDataset& data, int steps) {
+  const MannLayout& l = net.layout;
+  const int xs = l.x_size(), gs = l.g_size(), ys = l.y_size(), pose_at = xs - l.pose_size();
+  std::vector<float> x(xs), y(ys), pose(l.pose_size());
+  double sum = 0.0;
+  long n = 0;
+  for (int i = 0; i + steps <= data.size(); i += 23) {
+    if (data.frames[static_cast<size_t>(i + steps - 1)] != data.frames[static_cast<size_t>(i)] + steps - 1) continue;
+    std::copy_n(data.x.data() + static_cast<size_t>(i) * xs + pose_at, l.pose_size(), pose.data());
+    for (int k = 0; k < steps; ++k) {
+      const size_t p = static_cast<size_t>(i + k);
+      std::copy_n(data.x.data() + p * xs, xs, x.data());
+      std::copy(pose.begin(), pose.end(), x.begin() + pose_at);
+      net.evaluate(x.data(), data.g.data() + p * gs, y.data());
+      for (int c = 0; c < l.pose_size(); ++c) sum += std::abs(y[c] - data.y[p * ys + c]) / net.y_std[c];
+      n += l.pose_size();
+      std::copy_n(y.data(), l.pose_size(), pose.data());
+    }
+  }
+  return sum / n;
+}
+
+// Every robustness option off: the paper's teacher-forced training.
+void teacher_forced(MannTrainOptions& o) {
+  o.gating_phase_noise = 0.0f;
+  o.gating_amplitude_noise = 0.0f;
+  o.pose_noise = 0.0f;
+  o.rollout_frames = 1;
+}
+
+// The training-side robustness options do what they say: a net trained with
+// noise on its pose input moves less when that input is off, one trained with
+// amplitude noise moves less when the amplitudes are off, and one trained on
+// rollouts (fed its own predicted pose) drifts less when it runs on its own.
+// (Their determinism: Mann.ResumeGivesTheSameBytes, whose options are the
+// defaults, rollouts and gating noise on.)
+TEST(Mann, NoiseAndRolloutsMakeTheNetRobustToItsOwnFeedback) {
+  const MotionDatabase& db = phased();
+  const MannDataset data = build_mann_dataset(db);
+  auto train = [&](const std::string& name, void (*set)(MannTrainOptions&)) {
+    MannTrainOptions o = small_options(3);
+    set(o);
+    const std::string dir = temp_dir(name);
+    train_mann(db, o, dir, false);
+    const MannNet net = read_mann(dir + "/mann.bin");
+    std::filesystem::remove_all(dir);
+    return net;
+  };
+  const MannNet plain = train("plain", teacher_forced);
+  const MannNet pose = train("pose", [](MannTrainOptions& o) {
+    teacher_forced(o);
+    o.pose_noise = 1.0f;
+  });
+  const MannNet gating = train("gating", [](MannTrainOptions& o) {
+    teacher_forced(o);
+    o.gating_amplitude_noise = 0.5f;
+    o.gating_phase_noise = 0.05f;
+  });
+  const double plain_pose = sensitivity(plain, data, 0.5f, 1.0f), noisy_pose = sensitivity(pose, data, 0.5f, 1.0f);
+  const double plain_amp = sensitivity(plain, data, 0.0f, 0.5f), noisy_amp = sensitivity(gating, data, 0.0f, 0.5f);
+  RecordProperty("pose_sensitivity_plain", std::to_string(plain_pose));
+  RecordProperty("pose_sensitivity_pose_noise", std::to_string(noisy_pose));
+  RecordProperty("amplitude_sensitivity_plain", std::to_string(plain_amp));
+  RecordProperty("amplitude_sensitivity_gating_noise", std::to_string(noisy_amp));
+  EXPECT_LT(noisy_pose, 0.8 * plain_pose);  // measured 0.59 of plain
+  EXPECT_LT(noisy_amp, 0.8 * plain_amp);  // measured 0.67
+
+  auto rolled = [](MannTrainOptions& o) {
+    teacher_forced(o);
+    o.rollout_frames = 3;
+  };
+  const MannNet rollout = train("rollout", rolled);
+  EXPECT_FALSE(rollout.weights[0][0] == plain.weights[0][0]);
+  const double plain_drift = rollout_error(plain, data, 30), rollout_drift = rollout_error(rollout, data, 30);
+  RecordProperty("pose_error_30_frames_plain", std::to_string(plain_drift));
+  RecordProperty("pose_error_30_frames_rollout", std::to_string(rollout_drift));
+  EXPECT_LT(rollout_drift, 0.9 * plain_drift);  // measured 0.80 of plain
+}
+
+TEST(MannTrainOptions, RobustnessKeysParseAndOnlyASetOneEntersTheSignature) {
+  MannTrainOptions base;
+  teacher_forced(base);
+  const YamlMap m = YamlMap::load_string("gating_phase_noise: 0.05\ngating_amplitude_noise: 0.3\npose_noise: 0.2\nrollout_frames: 4\n", "t.yaml");
+  const MannTrainOptions o = MannTrainOptions::from_yaml(m, base);
+  EXPECT_FLOAT_EQ(o.gating_phase_noise, 0.05f);
+  EXPECT_FLOAT_EQ(o.gating_amplitude_noise, 0.3f);
+  EXPECT_FLOAT_EQ(o.pose_noise, 0.2f);
+  EXPECT_EQ(o.rollout_frames, 4);
+  EXPECT_NE(o.signature(), base.signature());
+  // Off, the signature is the one runs before these options had (a cached
+  // teacher-forced net stays current).
+  EXPECT_EQ(base.signature().find("noise"), std::string::npos);
+  EXPECT_EQ(base.signature().find("rollout"), std::string::npos);
+  for (const char* bad : {"pose_noise: -1\n", "gating_phase_noise: 0.7\n", "rollout_frames: 0\n"}) {
+    try {
+      MannTrainOptions::from_yaml(YamlMap::load_string(bad, "bad.yaml"), base);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const Error& e) {
+      const std::string key = std::string(bad).substr(0, std::string(bad).find(':'));
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("bad.yaml"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Mann, ResumeGivesTheSameBytes) {

@@ -94,7 +94,18 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   const Tensor bone_len = torch::tensor(lengths);
 
   const int B = o.batch_size;
-  EpochOrder order(data.size(), B, o.seed, 2000);  // epoch e: a shuffle seeded by (seed, 2000 + e)
+  // With rollouts the batch items are runs of K consecutive pairs in one
+  // range: pair i starts one when frames i .. i + K - 1 follow each other.
+  const int K = o.rollout_frames;
+  std::vector<int64_t> starts;
+  for (int i = 0; i + K <= data.size(); ++i) {
+    if (data.frames[static_cast<size_t>(i + K - 1)] == data.frames[static_cast<size_t>(i)] + K - 1) starts.push_back(i);
+  }
+  if (static_cast<int64_t>(starts.size()) < B) {
+    fail("mann: {} runs of {} consecutive training pairs (rollout_frames), fewer than one batch of {}", starts.size(), K, B);
+  }
+  const Tensor start_pair = torch::tensor(starts, torch::kInt64);
+  EpochOrder order(static_cast<int64_t>(starts.size()), B, o.seed, 2000);  // epoch e: a shuffle seeded by (seed, 2000 + e)
   const int64_t per_epoch = order.batches_per_epoch();
   TrainLoopSpec spec;
   spec.name = "mann";
@@ -110,11 +121,31 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   spec.signature = o.signature() + fmt::format(" pairs={} data={:08x}", data.size(), fingerprint);
   const float fs_w = o.foot_skating_weight, bl_w = o.bone_length_weight;
   const int yc = l.y_contacts();
-  spec.step = [&](Random&, int64_t step) {
-    torch::manual_seed(mix_seed(o.seed, 1000000 + static_cast<uint64_t>(step)));  // dropout masks from the step
-    const Tensor idx = torch::from_blob(const_cast<int64_t*>(order.batch(step)), {B}, torch::kInt64);
-    const Tensor yt = Y.index_select(0, idx);
-    const Tensor yp = mann->forward(X.index_select(0, idx), G.index_select(0, idx));
+  // The training-side perturbations (MannTrainOptions); identity when off.
+  const Tensor g_mean = to_tensor(net.g_mean), g_std = to_tensor(net.g_std);
+  const int C = l.channels;
+  auto perturb_gating = [&](Tensor g) {
+    if (o.gating_phase_noise <= 0.0f && o.gating_amplitude_noise <= 0.0f) return g;
+    const Tensor raw = (g * g_std + g_mean).view({B, MannLayout::kSamples, C, 2});
+    const Tensor s = raw.select(3, 0), c = raw.select(3, 1);  // A sin, A cos
+    const Tensor delta = torch::randn({B, 1, C}) * (o.gating_phase_noise * 2.0f * static_cast<float>(M_PI));
+    const Tensor scale = (torch::randn({B, 1, C}) * o.gating_amplitude_noise).exp();
+    const Tensor cd = delta.cos(), sd = delta.sin();
+    const Tensor out = torch::stack({scale * (s * cd + c * sd), scale * (c * cd - s * sd)}, 3);
+    return (out.view({B, l.g_size()}) - g_mean) / g_std;
+  };
+  const int64_t pose_at = static_cast<int64_t>(l.x_size() - l.pose_size());
+  auto perturb_pose = [&](Tensor x) {
+    if (o.pose_noise <= 0.0f) return x;
+    return torch::cat({x.narrow(1, 0, pose_at), x.narrow(1, pose_at, l.pose_size()) +
+                                                    torch::randn({B, l.pose_size()}) * o.pose_noise},
+                      1);
+  };
+  // The fed-back pose: the predicted next pose, normalised as an input.
+  const Tensor pose_y_mean = y_mean.narrow(0, 0, l.pose_size()), pose_y_std = y_std.narrow(0, 0, l.pose_size());
+  const Tensor x_mean = to_tensor(net.x_mean), x_std = to_tensor(net.x_std);
+  const Tensor pose_x_mean = x_mean.narrow(0, pose_at, l.pose_size()), pose_x_std = x_std.narrow(0, pose_at, l.pose_size());
+  auto loss_terms = [&](const Tensor& yp, const Tensor& yt) {
     const Tensor raw = yp * y_std + y_mean;
     const Tensor pose = raw.narrow(1, 0, 12 * nb).view({B, nb, 12});
     const Tensor pos = pose.narrow(2, 0, 3), vel = pose.narrow(2, 9, 3);
@@ -126,6 +157,25 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
     const Tensor len = (pos - with_root.index_select(1, parent_idx)).square().sum(2).add(1e-12).sqrt();
     const Tensor bl = (len - bone_len).abs().mean();
     return torch::stack({(yp - yt).abs().mean(), fs_w * fs, bl_w * bl});
+  };
+  spec.step = [&](Random&, int64_t step) {
+    torch::manual_seed(mix_seed(o.seed, 1000000 + static_cast<uint64_t>(step)));  // dropout masks from the step
+    const Tensor first =
+        start_pair.index_select(0, torch::from_blob(const_cast<int64_t*>(order.batch(step)), {B}, torch::kInt64));
+    // Step k of the rollout sees pair first + k with the pose the net itself
+    // predicted at step k - 1 (the gradient flows through the feedback); the
+    // trajectory and gating inputs stay the data's. K = 1: teacher forcing.
+    Tensor terms, fed_pose;
+    for (int k = 0; k < K; ++k) {
+      const Tensor idx = first + k;
+      Tensor x = X.index_select(0, idx);
+      x = k == 0 ? perturb_pose(x) : torch::cat({x.narrow(1, 0, pose_at), fed_pose}, 1);
+      const Tensor yp = mann->forward(x, perturb_gating(G.index_select(0, idx)));
+      const Tensor t = loss_terms(yp, Y.index_select(0, idx));
+      terms = k == 0 ? t : terms + t;
+      if (k + 1 < K) fed_pose = (yp.narrow(1, 0, l.pose_size()) * pose_y_std + pose_y_mean - pose_x_mean) / pose_x_std;
+    }
+    return K == 1 ? terms : terms / static_cast<float>(K);
   };
   spdlog::info("mann: {} pairs, X {} G {} Y {}, {} experts, {} iterations ({:.1f} epochs of {} batches)", data.size(),
                l.x_size(), l.g_size(), l.y_size(), o.experts, spec.iterations,
