@@ -45,10 +45,12 @@ mann:
   width: 512
   epochs: 20
   restart_epochs: 10
-  # One budget for every dataset, one cosine decay: 2000 batches of 32 runs of
-  # 4 frames (rollout_frames, the default), as many predictions as 8000
-  # teacher-forced batches.
-  iterations: 2000
+  # One budget for every dataset, one cosine decay: 1000 batches of 32 runs of
+  # 8 frames, as many predictions as 8000 teacher-forced batches. Rollouts of
+  # 8 followed the stick on 90 of 90 runs (3 seeds, both sources), those of 4
+  # (the code's default) on 87 (docs/RESULTS.md).
+  iterations: 1000
+  rollout_frames: 8
 reproduce:
   # `scripts/run.sh`: Table 1 on the embedded procedural capture. Paths are
   # relative to this file.
