@@ -253,28 +253,34 @@ TEST(TadbIo, RefusesBadMagic) {
   EXPECT_FALSE(is_tadb_file(path));
 }
 
+// Bytes of `db` with the one float equal to `sentinel` replaced by `value` and
+// the CRC fixed, so only the content checks can refuse it.
+std::vector<uint8_t> planted(const MotionDatabase& db, float sentinel, float value) {
+  std::vector<uint8_t> bytes = serialize_tadb(db);
+  size_t found = 0, at = 0;
+  for (size_t i = 16; i + 4 <= bytes.size() - 4; ++i) {
+    if (std::memcmp(bytes.data() + i, &sentinel, 4) == 0) {
+      ++found;
+      at = i;
+    }
+  }
+  EXPECT_EQ(found, 1u);
+  std::memcpy(bytes.data() + at, &value, 4);
+  const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
+  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+  return bytes;
+}
+
 TEST(TadbIo, RefusesNonFiniteValueWithValidCrc) {
   TempDir dir;
   const std::string path = dir.file("nan.tadb");
   const float sentinel = 12345.678f;
   for (float poison : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
-    // Plant a sentinel in one velocity, find its bytes, replace them with the
-    // poison and fix the CRC so only validation can catch it.
+    // Plant a sentinel in one velocity and replace it with the poison (CRC
+    // fixed), so only validation can catch it.
     MotionDatabase db = capture_db();
     db.bone_velocities[db.index(db.num_frames / 2, 7)].y() = sentinel;
-    std::vector<uint8_t> bytes = serialize_tadb(db);
-    size_t found = 0, at = 0;
-    for (size_t i = 16; i + 4 <= bytes.size() - 4; ++i) {
-      if (std::memcmp(bytes.data() + i, &sentinel, 4) == 0) {
-        ++found;
-        at = i;
-      }
-    }
-    ASSERT_EQ(found, 1u);
-    std::memcpy(bytes.data() + at, &poison, 4);
-    const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
-    std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
-    write_bytes(path, bytes);
+    write_bytes(path, planted(db, sentinel, poison));
     SCOPED_TRACE(poison);
     expect_error([&] { load_tadb(path); }, {path, "non-finite", "frame " + std::to_string(db.num_frames / 2)}, {"CRC"});
   }
@@ -781,24 +787,6 @@ TEST(TadbIo, PhasesRoundTripAndInconsistentPhasesAreRefused) {
 
 namespace trajaug {
 namespace {
-
-// Bytes of `db` with the one float equal to `sentinel` replaced by `value` and
-// the CRC fixed, so only the content checks can refuse it.
-std::vector<uint8_t> planted(const MotionDatabase& db, float sentinel, float value) {
-  std::vector<uint8_t> bytes = serialize_tadb(db);
-  size_t found = 0, at = 0;
-  for (size_t i = 16; i + 4 <= bytes.size() - 4; ++i) {
-    if (std::memcmp(bytes.data() + i, &sentinel, 4) == 0) {
-      ++found;
-      at = i;
-    }
-  }
-  EXPECT_EQ(found, 1u);
-  std::memcpy(bytes.data() + at, &value, 4);
-  const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
-  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
-  return bytes;
-}
 
 // 3e38 is finite: without the bound it loads and turns into inf downstream.
 TEST(Plausibility, AbsurdPositionInATadbIsRefusedNamingFileFrameAndBone) {
