@@ -2,7 +2,6 @@
 
 #include <cmath>
 
-#include "augment/spring.h"
 #include "motion/error.h"
 #include "motion/yaml_config.h"
 
@@ -15,6 +14,10 @@ MotionMatchingOptions MotionMatchingOptions::from_yaml(const YamlMap& m, MotionM
   d.foot_lock = FootLockOptions::from_yaml(m.map("foot_lock"), d.foot_lock);
   if (m.has("features")) d.features = FeatureSchema::from_yaml(m.map("features"));
   d.simulation = SimulationOptions::from_yaml(m.map("simulation"), d.simulation);
+  if (m.has("clamp_distance_m") && m.map("simulation").has("clamp_distance_m")) {
+    fail("{}: clamp_distance_m is given both here and in simulation:; keep the one in simulation:",
+         m.where("clamp_distance_m"));
+  }
   auto f = [&](const char* key, float def, double lo, double hi) { return static_cast<float>(m.number(key, def, lo, hi)); };
   d.search_interval_s = f("search_interval_s", d.search_interval_s, 0.0, 10.0);
   d.inertialization_halflife_s = f("inertialization_halflife_s", d.inertialization_halflife_s, 0.001, 5.0);
@@ -23,7 +26,7 @@ MotionMatchingOptions MotionMatchingOptions::from_yaml(const YamlMap& m, MotionM
   d.transition_cost = f("transition_cost", d.transition_cost, 0.0, 1e6);
   d.force_velocity_change_mps2 = f("force_velocity_change_mps2", d.force_velocity_change_mps2, 0.0, 1e6);
   d.force_rotation_change_rps = f("force_rotation_change_rps", d.force_rotation_change_rps, 0.0, 1e6);
-  d.clamp_distance_m = f("clamp_distance_m", d.clamp_distance_m, 0.0, 100.0);
+  d.simulation.clamp_distance_m = f("clamp_distance_m", d.simulation.clamp_distance_m, 0.0, 100.0);
   d.clamp_angle_rad = f("clamp_angle_rad", d.clamp_angle_rad, 0.0, 3.1415927);
   return d;
 }
@@ -78,7 +81,7 @@ void MotionMatchingController::reset_to_frame(int frame, const Vec3& root_positi
   sim_.rotation = pose_.rotations[0];
   sim_.velocity = pose_.velocities[0];
   inertializer_.clear();
-  root_vel_offset_ = root_vel_offset_rate_ = root_angvel_offset_ = root_angvel_offset_rate_ = Vec3::Zero();
+  root_blend_.clear();
   search_timer_ = 0.0f;
   last_desired_vel_ = Vec3::Zero();
   last_desired_rot_ = sim_.rotation;
@@ -204,35 +207,20 @@ const Pose& MotionMatchingController::advance(const ControlInput& input, const s
     inertializer_.transition(pose_.positions.data(), pose_.rotations.data(), pose_.velocities.data(),
                              pose_.angular_velocities.data(), &db.bone_positions[i], &db.bone_rotations[i],
                              &db.bone_velocities[i], &db.bone_angular_velocities[i], 1, nb);
-    root_vel_offset_ = pose_.velocities[0] - root_vel;
-    root_angvel_offset_ = pose_.angular_velocities[0] - root_angvel;
-    root_vel_offset_rate_ = root_angvel_offset_rate_ = Vec3::Zero();
+    root_blend_.transition(pose_.velocities[0], root_vel, pose_.angular_velocities[0], root_angvel);
     ++transitions_;
   }
   frame_ = next;
   inertializer_.update(&db.bone_positions[i], &db.bone_rotations[i], &db.bone_velocities[i],
                        &db.bone_angular_velocities[i], o.inertialization_halflife_s, dt, 1, nb, pose_.positions.data(),
                        pose_.rotations.data(), pose_.velocities.data(), pose_.angular_velocities.data());
-  spring_decay(root_vel_offset_, root_vel_offset_rate_, o.inertialization_halflife_s, dt);
-  spring_decay(root_angvel_offset_, root_angvel_offset_rate_, o.inertialization_halflife_s, dt);
-  Vec3 v = root_vel + root_vel_offset_;
-  v.y() = 0.0f;
-  Vec3 w = root_angvel + root_angvel_offset_;
-  w.x() = w.z() = 0.0f;  // the root turns about +Y only
-  pose_.velocities[0] = v;
-  pose_.angular_velocities[0] = w;
-  pose_.positions[0] += v * dt;
-  pose_.rotations[0] = (quat_from_scaled_angle_axis(w * dt) * pose_.rotations[0]).normalized();
+  // 4. The root moves by the clip's velocity; the simulation is kept near it.
+  const RootMotion motion = root_blend_.step(root_vel, root_angvel, o.inertialization_halflife_s, dt);
+  pose_.velocities[0] = motion.velocity;
+  pose_.angular_velocities[0] = motion.angular_velocity;
+  step_root(motion, o.simulation, pose_.positions[0], pose_.rotations[0], sim_);
+  clamp_simulation_rotation(sim_, pose_.rotations[0], o.clamp_angle_rad);
   for (int c = 0; c < db.num_contacts(); ++c) pose_.contacts[c] = db.contact(frame_, c) ? 1 : 0;
-
-  // 4. Keep the simulation near the character (synchronisation by clamping).
-  Vec3 d = sim_.position - pose_.positions[0];
-  d.y() = 0.0f;
-  if (d.norm() > o.clamp_distance_m) sim_.position = pose_.positions[0] + d.normalized() * o.clamp_distance_m;
-  const float angle = sim_.rotation.angularDistance(pose_.rotations[0]);
-  if (angle > o.clamp_angle_rad) {
-    sim_.rotation = quat_slerp(pose_.rotations[0], sim_.rotation, o.clamp_angle_rad / angle);
-  }
   out_ = pose_;
   foot_locker_.apply(out_, o.foot_lock, dt);
   return out_;

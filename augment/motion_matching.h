@@ -5,17 +5,18 @@
 // is searched for the frame whose features best match the current pose and the
 // predicted trajectory; a better frame starts playing through inertialization.
 // The character's root moves by the playing clip's own root velocity (so feet
-// stay planted); the simulation is clamped to stay near it.
+// stay planted); the simulation is clamped to stay near it (control/root_motion.h).
 
 #include <memory>
 #include <vector>
 
-#include "augment/character_sim.h"
-#include "augment/controller.h"
-#include "augment/feature_search.h"
-#include "augment/features.h"
-#include "augment/foot_lock.h"
-#include "augment/inertialization.h"
+#include "control/character_sim.h"
+#include "control/controller.h"
+#include "control/feature_search.h"
+#include "control/features.h"
+#include "control/foot_lock.h"
+#include "control/inertialization.h"
+#include "control/root_motion.h"
 #include "motion/database.h"
 
 namespace trajaug {
@@ -32,12 +33,14 @@ struct MotionMatchingOptions {
   float transition_cost = 1.0f;    // a candidate must beat the current frame by this (bias to stay; see docs/AUGMENTATION.md)
   float force_velocity_change_mps2 = 50.0f;  // desired-velocity change rate that forces a search
   float force_rotation_change_rps = 50.0f;   // desired-facing change rate that forces a search
-  float clamp_distance_m = 0.15f;  // the simulation stays this close to the character
+  // The simulation stays within simulation.clamp_distance_m of the character
+  // (every controller's clamp) and within this angle of its facing (MM only).
   float clamp_angle_rad = 1.5707963f;
   FootLockOptions foot_lock;       // post-process of the output pose (section `foot_lock:`)
 
   // Section `motion_matching:` (keys as the fields; `features:` and
-  // `simulation:` subsections).
+  // `simulation:` subsections). `clamp_distance_m` is still read here too, as
+  // before it moved to `simulation:`; giving it in both places is an error.
   static MotionMatchingOptions from_yaml(const YamlMap& section, MotionMatchingOptions defaults);
 };
 
@@ -96,8 +99,7 @@ class MotionMatchingController : public Controller {
   std::vector<float> raw_query_, query_;
   std::vector<Vec3> traj_pos_;
   std::vector<Quat> traj_rot_;
-  Vec3 root_vel_offset_ = Vec3::Zero(), root_vel_offset_rate_ = Vec3::Zero();
-  Vec3 root_angvel_offset_ = Vec3::Zero(), root_angvel_offset_rate_ = Vec3::Zero();
+  RootVelocityBlend root_blend_;
 };
 
 }  // namespace trajaug

@@ -1,21 +1,18 @@
 #include "augment/synthesis.h"
 
 #include <cmath>
-#include <thread>
 
 #include "motion/database_builder.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/gait_label.h"
+#include "motion/parallel.h"
 #include "motion/progress.h"
 #include "motion/random.h"
 #include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
 
 namespace trajaug {
-
-namespace {
-constexpr float kRadToDeg = 57.29577951308232f;
-}
 
 AugmentOptions::AugmentOptions() {
   AugmentPart balanced;
@@ -119,11 +116,7 @@ MotionDatabase synthesize(const MotionMatchingData& data, const ControlTrajector
     out.gait_speed[f] = static_cast<GaitSpeed>(static_cast<int>(in.gait));
     GaitDirection dir = GaitDirection::kForward;
     if (in.gait != ControlGait::kIdle && in.style == ControlStyle::kStrafe) {
-      const Vec3 v = p.velocities[0], facing = p.rotations[0] * Vec3::UnitZ();
-      const float angle = std::abs(std::atan2(facing.cross(v).y(), facing.dot(v))) * kRadToDeg;
-      dir = angle <= labels.forward_within_deg ? GaitDirection::kForward
-            : angle >= labels.backward_beyond_deg ? GaitDirection::kBackward
-                                                  : GaitDirection::kSideways;
+      dir = gait_direction_from_angle(facing_to_velocity_deg(p.rotations[0] * Vec3::UnitZ(), p.velocities[0]), labels);
     }
     out.gait_direction[f] = dir;
   }
@@ -158,11 +151,10 @@ AugmentResult augment_database(const MotionDatabase& source, const AugmentOption
   }
   std::vector<MotionDatabase> parts(jobs.size());
   std::vector<ControlTrajectory> controls(jobs.size());
-  std::vector<std::string> errors(jobs.size());
   int64_t job_frames = 0;
   for (const Job& j : jobs) job_frames += j.frames;
   Progress progress("augment: synthesizing", job_frames, "frames");
-  auto run = [&](size_t i) {
+  parallel_for(jobs.size(), o.threads, [&](size_t i) {
     try {
       const Job& j = jobs[i];
       const uint64_t stream = static_cast<uint64_t>(j.part) * 1'000'003ull + static_cast<uint64_t>(j.segment);
@@ -179,21 +171,10 @@ AugmentResult augment_database(const MotionDatabase& source, const AugmentOption
       parts[i] = synthesize(data, controls[i], start, o.warmup_frames, name);
       progress.add(j.frames);
     } catch (const std::exception& e) {
-      errors[i] = e.what();
+      throw Error(e.what());  // any failure (bad_alloc too) reaches main() as an Error
     }
-  };
-  const int threads = std::clamp(o.threads, 1, std::max<int>(1, static_cast<int>(jobs.size())));
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      for (size_t i = t; i < jobs.size(); i += threads) run(i);
-    });
-  }
-  for (auto& th : pool) th.join();
+  });
   progress.finish();
-  for (const auto& e : errors) {
-    if (!e.empty()) throw Error(e);
-  }
   AugmentResult result;
   int64_t frames = 0;
   for (const auto& p : parts) frames += p.num_frames;

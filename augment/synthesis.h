@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "augment/control_generator.h"
 #include "augment/motion_matching.h"
+#include "control/control_generator.h"
 #include "motion/database.h"
 
 namespace trajaug {

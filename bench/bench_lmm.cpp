@@ -7,7 +7,7 @@
 
 #include <filesystem>
 
-#include "augment/recorded_control.h"
+#include "control/recorded_control.h"
 #include "models/lmm_controller.h"
 #include "motion/synth/synth_capture.h"
 

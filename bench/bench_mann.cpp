@@ -5,7 +5,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "augment/recorded_control.h"
+#include "control/recorded_control.h"
 #include "models/mann.h"
 #include "models/mann_controller.h"
 #include "motion/random.h"

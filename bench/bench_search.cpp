@@ -13,8 +13,8 @@
 #include <map>
 #include <memory>
 
-#include "augment/feature_search.h"
-#include "augment/features.h"
+#include "control/feature_search.h"
+#include "control/features.h"
 #include "motion/database_builder.h"
 #include "motion/synth/synth_capture.h"
 #include "motion/random.h"

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "augment/controller.h"
 #include "augment/motion_matching.h"
+#include "control/controller.h"
 #include "models/mann_controller.h"
 #include "eval/follow.h"
 #include "eval/foot_skating.h"

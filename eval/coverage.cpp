@@ -9,12 +9,11 @@
 
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/math.h"
 
 namespace trajaug {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Uniform integer in [0, n): rejection of the low 2^64 mod n values, then modulo
 // (exact, and defined by this code rather than by the standard library).

@@ -29,8 +29,8 @@
 #include <string>
 #include <vector>
 
-#include "augment/character_sim.h"
-#include "augment/controller.h"
+#include "control/character_sim.h"
+#include "control/controller.h"
 #include "eval/test_sets.h"
 #include "motion/database.h"
 #include "motion/skeleton.h"

@@ -1,28 +1,7 @@
 #pragma once
-// `trajaug reproduce`: the paper's experiment in one command (DESIGN.md, paper
-// §5). From one source capture it builds the three training datasets
-//   Original  the source database;
-//   Manual    motion matching steered by recorded human control (the first two
-//             thirds of Holden's two recordings, optionally mirrored, plus any
-//             gamepad CSV logs), with the source appended — the paper's
-//             user-recorded dataset;
-//   TrajAug   the augment preset (balanced + forward-biased parts + the source);
-// labels their phases (DeepPhase), trains MANN and the LMM networks on each
-// (once per seed), steers every controller with the test sets, and writes
-// Table 1 (table1.md / .csv / .json), the coverage of each dataset and the
-// figures.
-//
-// Caching: every data and training stage has a key, the FNV-1a 64 hash of the
-// trajaug version, its config sections (as YAML text), its seed and the keys of
-// its inputs (external inputs — BVH files, recordings, gamepad logs — by the
-// hash of their bytes). A stage whose key file (OUT/cache/STAGE.key) matches
-// and whose outputs exist is skipped; any other is redone from scratch, and so
-// is everything downstream of it, because its key changes with its inputs'.
-// Stages are deterministic (same key, same bytes), so a chained key stands for
-// the content of its outputs. Evaluation (seconds) always reruns.
-//
-// The LibTorch-free part (settings) is in trajaug_eval; run_reproduce() exists
-// only in builds with LibTorch (trajaug_reproduce).
+// The `reproduce:` section of a config (the settings of `trajaug reproduce`,
+// commands/reproduce.h, where the chain and its caching are described) and the
+// content hashes its stage keys use. LibTorch-free.
 
 #include <cstdint>
 #include <string>
@@ -65,24 +44,6 @@ struct ReproduceSettings {
   // seed, a recorded test set or Manual without its recording).
   void validate() const;
 };
-
-struct ReproduceOptions {
-  std::string config_path;  // the preset; required
-  std::string out_dir;      // required
-  std::string source_bvh;   // a BVH folder (e.g. LaFAN1); empty: the embedded source of `reproduce.source`
-  std::string profile = "lafan1";
-  std::vector<uint64_t> seeds;  // empty: the config's
-  int threads = 1;              // data stages (import, augment, Manual)
-  int train_threads = 1;        // LibTorch threads for training
-  bool figures = true;
-  std::string python = "python3";
-  std::string figure_script;    // scripts/plot_reproduce.py; empty: no figures
-};
-
-// Runs (or resumes from the cache) the whole chain; writes the table and
-// returns it. Throws Error when a stage fails (a controller that diverges on a
-// test set is not a failure: its cell says so).
-Table1 run_reproduce(const ReproduceOptions& options);
 
 // 16 hex digits of FNV-1a 64 over `text` (the cache keys and the config hash).
 std::string fnv1a_hex(const std::string& text);

@@ -4,12 +4,11 @@
 #include <cmath>
 
 #include "motion/error.h"
+#include "motion/math.h"
 
 namespace trajaug {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 double wrap(double a) {
   while (a > kPi) a -= 2 * kPi;

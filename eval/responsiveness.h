@@ -26,7 +26,7 @@
 
 #include <vector>
 
-#include "augment/control_input.h"
+#include "control/control_input.h"
 #include "eval/test_sets.h"
 #include "motion/math.h"
 

@@ -9,13 +9,11 @@
 
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/math.h"
 
 namespace trajaug {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 
 Vec3 heading_dir(double h) { return Vec3(static_cast<float>(std::sin(h)), 0.0f, static_cast<float>(std::cos(h))); }
 Quat yaw(double h) { return Quat(Eigen::AngleAxisf(static_cast<float>(h), Vec3::UnitY())); }
@@ -34,7 +32,7 @@ class Script {
   void hold(double s, ControlGait g, ControlStyle st) { run(s, g, st, [](double) { return 0.0; }); }
   // A long smooth curve: the heading turns at a constant rate (not a marked turn).
   void curve(double s, double rate_deg_s, ControlGait g, ControlStyle st) {
-    run(s, g, st, [&](double t) { return rate_deg_s * kDeg * t; });
+    run(s, g, st, [&](double t) { return rate_deg_s * kDegToRad * t; });
   }
   // A marked turn: the heading changes by `deg` along a smoothstep over `s`
   // seconds, so its angular rate peaks mid-turn.
@@ -44,9 +42,9 @@ class Script {
     const double h0 = heading_;
     run(s, g, st, [&](double u) {
       const double x = std::clamp(u / s, 0.0, 1.0);
-      return deg * kDeg * x * x * (3.0 - 2.0 * x);
+      return deg * kDegToRad * x * x * (3.0 - 2.0 * x);
     });
-    heading_ = h0 + deg * kDeg;
+    heading_ = h0 + deg * kDegToRad;
     t.end = frame();
     t.label = fmt::format("{} {:g} {}", what, std::abs(deg), deg > 0 ? "left" : "right");
     set_.turns.push_back(t);
@@ -226,7 +224,7 @@ std::vector<TestTurn> detect_turns(const ControlTrajectory& c, double min_angle_
   std::vector<TestTurn> turns;
   for (int f = half; f + half < n; ++f) {
     if (!live[f - half] || !live[f + half]) continue;
-    if (std::abs(h[f + half] - h[f - half]) < min_angle_deg * kDeg) continue;
+    if (std::abs(h[f + half] - h[f - half]) < min_angle_deg * kDegToRad) continue;
     const int a = f - half, b = f + half + 1;
     if (!turns.empty() && a <= turns.back().end) {
       turns.back().end = std::max(turns.back().end, b);
@@ -235,7 +233,7 @@ std::vector<TestTurn> detect_turns(const ControlTrajectory& c, double min_angle_
     }
   }
   for (TestTurn& t : turns) {
-    const double d = (h[t.end - 1] - h[t.start]) / kDeg;
+    const double d = (h[t.end - 1] - h[t.start]) / kDegToRad;
     t.label = fmt::format("recorded {:.0f} {}", std::abs(d), d > 0 ? "left" : "right");
   }
   return turns;

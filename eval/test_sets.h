@@ -23,9 +23,9 @@
 #include <string>
 #include <vector>
 
-#include "augment/character_sim.h"
-#include "augment/control_input.h"
-#include "augment/recorded_control.h"
+#include "control/character_sim.h"
+#include "control/control_input.h"
+#include "control/recorded_control.h"
 
 namespace trajaug {
 

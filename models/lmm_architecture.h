@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "models/lmm_pose_layout.h"
+
 namespace trajaug {
 
 struct LmmArchitecture {
@@ -28,8 +30,13 @@ struct LmmArchitecture {
 struct LmmSizes {
   int features = 27, latent = 32, bones = 23, contacts = 2;  // bones include the simulation bone
   int state() const { return features + latent; }
-  int compressor_inputs() const { return (bones - 1) * 30 + 6 + contacts; }
-  int decompressor_outputs() const { return (bones - 1) * 15 + 6 + contacts; }
+  // The decompressor's output (models/lmm_pose_layout.h); throws Error when
+  // bones < 2.
+  LmmPoseLayout pose() const { return LmmPoseLayout::from_bones(bones, contacts); }
+  // The pose's per-bone blocks in the parent frame, the same four in
+  // character space, then the root blocks and contacts.
+  int compressor_inputs() const { return pose().size() + pose().bone_blocks().size; }
+  int decompressor_outputs() const { return pose().size(); }
 };
 
 }  // namespace trajaug

@@ -4,12 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
-#include "augment/foot_lock.h"
+#include "control/foot_lock.h"
 #include "motion/bvh.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/math.h"
+#include "motion/parallel.h"
 #include "motion/random.h"
 #include "motion/skeleton_profile.h"
 #include "motion/yaml_config.h"
@@ -19,7 +20,6 @@ namespace trajaug {
 namespace {
 
 constexpr double kMinTakeS = 5.0;
-constexpr double kPi = 3.14159265358979323846;
 
 std::string take_name(int k) { return fmt::format("lmm_loco{:02d}_subject5", k + 1); }
 
@@ -218,12 +218,16 @@ ControlOptions LmmCaptureOptions::control_options(int take) const {
 
 std::string LmmCaptureOptions::key_text() const {
   const SimulationOptions& s = simulation;
+  // The clamp distance joined the options later: named only when it is not
+  // the default, so the keys of existing captures stay as they were.
+  const std::string clamp =
+      s.clamp_distance_m == SimulationOptions{}.clamp_distance_m ? "" : fmt::format(" clamp {:.9g}", s.clamp_distance_m);
   return fmt::format(
       "lmm capture v1: seed {} minutes {:.17g} takes {} direction_bias {:.17g} idle_share {:.17g} run_share {:.17g} "
-      "windows {} {} foot_lock {} simulation {:.9g} {:.9g} {:.9g} {:.9g} {:.9g} {:.9g} {:.9g} {:.9g}",
+      "windows {} {} foot_lock {} simulation {:.9g} {:.9g} {:.9g} {:.9g} {:.9g} {:.9g} {:.9g} {:.9g}{}",
       seed, minutes, takes, direction_bias, idle_share, run_share, window_min_frames, window_max_frames, foot_lock,
       s.walk_forward_mps, s.walk_side_mps, s.walk_back_mps, s.run_forward_mps, s.run_side_mps, s.run_back_mps,
-      s.velocity_halflife_s, s.rotation_halflife_s);
+      s.velocity_halflife_s, s.rotation_halflife_s, clamp);
 }
 
 LmmCapture generate_lmm_capture(const LmmNets& nets, const Skeleton& lafan1, const LmmCaptureOptions& o) {
@@ -234,25 +238,14 @@ LmmCapture generate_lmm_capture(const LmmNets& nets, const Skeleton& lafan1, con
   cap.skeleton = lafan1;
   const std::vector<int> parents = add_root_bone(lafan1, "Simulation").parents;
   cap.takes.resize(static_cast<size_t>(o.takes));
-  std::vector<std::string> errors(cap.takes.size());
   // Each take has its own control seed and controller, so threads change nothing.
-  const int threads = std::clamp(o.threads, 1, o.takes);
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      for (int k = t; k < o.takes; k += threads) {
-        try {
-          cap.takes[static_cast<size_t>(k)] = make_take(nets, lafan1, parents, o, k);
-        } catch (const std::exception& e) {
-          errors[static_cast<size_t>(k)] = e.what();
-        }
-      }
-    });
-  }
-  for (auto& th : pool) th.join();
-  for (const auto& e : errors) {
-    if (!e.empty()) throw Error(e);
-  }
+  parallel_for(cap.takes.size(), o.threads, [&](size_t k) {
+    try {
+      cap.takes[k] = make_take(nets, lafan1, parents, o, static_cast<int>(k));
+    } catch (const std::exception& e) {
+      throw Error(e.what());  // bad_alloc too reaches main() as an Error
+    }
+  });
   return cap;
 }
 

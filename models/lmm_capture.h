@@ -32,9 +32,9 @@
 #include <string>
 #include <vector>
 
-#include "augment/character_sim.h"
-#include "augment/control_generator.h"
-#include "augment/control_input.h"
+#include "control/character_sim.h"
+#include "control/control_generator.h"
+#include "control/control_input.h"
 #include "models/lmm_controller.h"
 #include "motion/clip.h"
 #include "motion/database.h"

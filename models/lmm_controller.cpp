@@ -4,7 +4,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "augment/spring.h"
+#include "models/lmm_pose_layout.h"
 #include "motion/error.h"
 
 namespace trajaug {
@@ -14,8 +14,7 @@ void LmmNets::validate() const {
   if (decompressor.inputs() != state) fail("lmm: the decompressor takes {} inputs, expected {}", decompressor.inputs(), state);
   if (stepper.inputs() != state || stepper.outputs() != state) fail("lmm: the stepper must map {} to {}", state, state);
   if (projector.inputs() != features || projector.outputs() != state) fail("lmm: the projector must map {} to {}", features, state);
-  const int nb = bones - 1;
-  const int expect = nb * (3 + 6 + 3 + 3) + 6 + 2;
+  const int expect = LmmPoseLayout::from_bones(bones).size();
   if (decompressor.outputs() != expect) fail("lmm: the decompressor gives {} outputs, {} bones need {}", decompressor.outputs(), bones, expect);
   if (feature_offset.size() != static_cast<size_t>(features) || feature_scale.size() != static_cast<size_t>(features)) {
     fail("lmm: the feature normalisation has {} / {} values, expected {}", feature_offset.size(), feature_scale.size(), features);
@@ -39,11 +38,11 @@ LmmNets load_lmm_nets(const std::string& dir) {
   }
   n.features = n.projector.inputs();
   n.latent = n.projector.outputs() - n.features;
-  n.bones = (n.decompressor.outputs() - 8) / 15 + 1;
   for (float s : n.feature_scale) {
     if (!(s > 0.0f) || !std::isfinite(s)) fail("{}: a feature scale is not positive", norm);
   }
   try {
+    n.bones = LmmPoseLayout::from_size(n.decompressor.outputs()).num_bones;
     n.validate();
   } catch (const Error& e) {
     fail("{}: {}", dir, e.what());
@@ -74,13 +73,16 @@ LmmController::LmmController(const LmmNets& nets, const std::vector<int>& parent
 
 void LmmController::decompress(Pose& out) {
   nets_.decompressor.evaluate(state_.data(), decoded_.data(), scratch_);
-  const int nb = nets_.bones - 1;
+  const LmmPoseLayout layout{nets_.bones, 2};  // checked by nets_.validate()
+  const int nb = layout.moving_bones();
   const float* o = decoded_.data();
-  const float* pos = o;
-  const float* rot = o + 3 * nb;
-  const float* vel = rot + 6 * nb;
-  const float* ang = vel + 3 * nb;
-  const float* root = ang + 3 * nb;
+  const float* pos = o + layout.positions().offset;
+  const float* rot = o + layout.rotations().offset;
+  const float* vel = o + layout.velocities().offset;
+  const float* ang = o + layout.angular_velocities().offset;
+  const float* rvel = o + layout.root_velocity().offset;
+  const float* rang = o + layout.root_angular_velocity().offset;
+  const float* con = o + layout.contacts().offset;
   for (int b = 0; b < nb; ++b) {
     out.positions[b + 1] = Vec3(pos[3 * b], pos[3 * b + 1], pos[3 * b + 2]);
     // Two columns of the rotation matrix, stored row-major as a 3x2 block.
@@ -90,10 +92,10 @@ void LmmController::decompress(Pose& out) {
     out.velocities[b + 1] = Vec3(vel[3 * b], vel[3 * b + 1], vel[3 * b + 2]);
     out.angular_velocities[b + 1] = Vec3(ang[3 * b], ang[3 * b + 1], ang[3 * b + 2]);
   }
-  out.velocities[0] = Vec3(root[0], root[1], root[2]);  // local to the root, made world by the caller
-  out.angular_velocities[0] = Vec3(root[3], root[4], root[5]);
-  out.contacts[0] = root[6] > 0.5f ? 1 : 0;
-  out.contacts[1] = root[7] > 0.5f ? 1 : 0;
+  out.velocities[0] = Vec3(rvel[0], rvel[1], rvel[2]);  // local to the root, made world by the caller
+  out.angular_velocities[0] = Vec3(rang[0], rang[1], rang[2]);
+  out.contacts[0] = con[0] > 0.5f ? 1 : 0;
+  out.contacts[1] = con[1] > 0.5f ? 1 : 0;
 }
 
 void LmmController::build_query(const ControlInput& input) {
@@ -137,7 +139,7 @@ void LmmController::reset(const Pose& pose) {
   nets_.projector.evaluate(query_.data(), state_.data(), scratch_);
   decompress(anim_);
   inertializer_.clear();
-  root_vel_offset_ = root_vel_rate_ = Vec3::Zero();
+  root_blend_.clear();
   search_timer_ = 0.0f;
   transitions_ = recoveries_ = 0;
   out_ = anim_;
@@ -183,27 +185,18 @@ const Pose& LmmController::step(const ControlInput& input) {
     inertializer_.transition(src.positions.data(), src.rotations.data(), src.velocities.data(),
                              src.angular_velocities.data(), anim_.positions.data(), anim_.rotations.data(),
                              anim_.velocities.data(), anim_.angular_velocities.data(), 1, nb);
-    root_vel_offset_ = out_.velocities[0] - root_vel;
-    root_vel_rate_ = Vec3::Zero();
+    root_blend_.transition(out_.velocities[0], root_vel, out_.angular_velocities[0], root_ang);
   }
   inertializer_.update(anim_.positions.data(), anim_.rotations.data(), anim_.velocities.data(),
                        anim_.angular_velocities.data(), options_.inertialization_halflife_s, dt, 1, nb,
                        out_.positions.data(), out_.rotations.data(), out_.velocities.data(),
                        out_.angular_velocities.data());
-  spring_decay(root_vel_offset_, root_vel_rate_, options_.inertialization_halflife_s, dt);
-  Vec3 v = root_vel + root_vel_offset_;
-  v.y() = 0.0f;
-  Vec3 w = root_ang;
-  w.x() = w.z() = 0.0f;
-  out_.velocities[0] = v;
-  out_.angular_velocities[0] = w;
-  out_.positions[0] += v * dt;
-  out_.rotations[0] = (quat_from_scaled_angle_axis(w * dt) * out_.rotations[0]).normalized();
+  // The root moves by the decompressed root velocity; the simulation is kept near it.
+  const RootMotion motion = root_blend_.step(root_vel, root_ang, options_.inertialization_halflife_s, dt);
+  out_.velocities[0] = motion.velocity;
+  out_.angular_velocities[0] = motion.angular_velocity;
+  step_root(motion, options_.simulation, out_.positions[0], out_.rotations[0], sim_);
   out_.contacts = anim_.contacts;
-  // Keep the simulation near the character.
-  Vec3 d = sim_.position - out_.positions[0];
-  d.y() = 0.0f;
-  if (d.norm() > 0.15f) sim_.position = out_.positions[0] + d.normalized() * 0.15f;
   return out_;
 }
 

@@ -8,9 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "augment/character_sim.h"
-#include "augment/controller.h"
-#include "augment/inertialization.h"
+#include "control/character_sim.h"
+#include "control/controller.h"
+#include "control/inertialization.h"
+#include "control/root_motion.h"
 #include "models/nnet.h"
 
 namespace trajaug {
@@ -65,7 +66,7 @@ class LmmController : public Controller {
   std::vector<Eigen::VectorXf> scratch_;
   Pose anim_, out_;
   Inertializer inertializer_;
-  Vec3 root_vel_offset_ = Vec3::Zero(), root_vel_rate_ = Vec3::Zero();
+  RootVelocityBlend root_blend_{/*angular=*/false};  // the reference blends the root's linear velocity only
   float search_timer_ = 0.0f;
   int transitions_ = 0, recoveries_ = 0;
   bool state_in_range() const;

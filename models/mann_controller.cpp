@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
-#include "augment/features.h"
+#include "control/features.h"
+#include "control/root_motion.h"
 #include "models/mann_dataset.h"
 #include "motion/error.h"
+#include "motion/math.h"
 #include "motion/yaml_config.h"
 
 namespace trajaug {
@@ -164,10 +166,10 @@ const Pose& MannController::step(const ControlInput& input) {
   extrapolate_manifold(phase_.data(), frequency_.data(), amplitude_.data(), C, 0.0f, m.data());
   phase_history_.pop_front();
   phase_history_.push_back(m);
-  const Vec3 step_world = root_rot_ * Vec3(predicted_.dx, 0.0f, predicted_.dz);
-  root_pos_ += step_world;
-  root_vel_ = step_world * fps;
-  root_rot_ = (quat_yaw(predicted_.dyaw) * root_rot_).normalized();
+  // The root moves by the predicted displacement and yaw; the simulation is kept near it.
+  const RootMotion motion = root_motion_from_delta(root_rot_ * Vec3(predicted_.dx, 0.0f, predicted_.dz), predicted_.dyaw, fps);
+  root_vel_ = motion.velocity;
+  step_root(motion, options_.simulation, root_pos_, root_rot_, sim_);
   // The phase update (DESIGN.md "MANN at run time"): integrate the predicted
   // frequency, then pull toward the predicted angle along the shorter arc.
   // A half-life of 0 gives weight 1: the predicted angle as it is.
@@ -177,7 +179,7 @@ const Pose& MannController::step(const ControlInput& input) {
   for (int c = 0; c < C; ++c) {
     const float s = predicted_.manifold[2 * c], co = predicted_.manifold[2 * c + 1];
     const float f = std::clamp(predicted_.frequency[c], 0.0f, max_frequency_[c]);
-    phase_[c] = mann_phase_update(phase_[c], std::atan2(s, co) / 6.2831853f, f, dt, pull);
+    phase_[c] = mann_phase_update(phase_[c], std::atan2(s, co) / kTwoPiF, f, dt, pull);
     frequency_[c] = f;
     amplitude_[c] += smooth * (std::hypot(s, co) - amplitude_[c]);
     if (moving) {
@@ -189,10 +191,6 @@ const Pose& MannController::step(const ControlInput& input) {
     }
   }
   pose_ = predicted_.pose;
-  // Keep the simulation near the character.
-  Vec3 d = sim_.position - root_pos_;
-  d.y() = 0.0f;
-  if (d.norm() > 0.15f) sim_.position = root_pos_ + d.normalized() * 0.15f;
   write_pose();
   return out_;
 }

@@ -12,8 +12,8 @@
 #include <deque>
 #include <vector>
 
-#include "augment/character_sim.h"
-#include "augment/controller.h"
+#include "control/character_sim.h"
+#include "control/controller.h"
 #include "models/mann.h"
 
 namespace trajaug {

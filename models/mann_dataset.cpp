@@ -2,16 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
-#include "augment/features.h"
+#include "control/features.h"
 #include "motion/error.h"
+#include "motion/math.h"
+#include "motion/parallel.h"
 
 namespace trajaug {
 
 float wrap_pi(float a) {
-  while (a > 3.14159265f) a -= 6.2831853f;
-  while (a < -3.14159265f) a += 6.2831853f;
+  while (a > kPiF) a -= kTwoPiF;
+  while (a < -kPiF) a += kTwoPiF;
   return a;
 }
 
@@ -136,25 +137,14 @@ MannDataset build_mann_dataset(const MotionDatabase& db, int threads) {
   d.x.resize(n * l.x_size());
   d.g.resize(n * l.g_size());
   d.y.resize(n * l.y_size());
-  // Pairs are independent: a fixed split over threads gives the same bytes.
-  const int t = std::max(1, std::min(threads, 64));
-  std::vector<std::thread> pool;
-  std::vector<std::string> errors(t);
-  for (int w = 0; w < t; ++w) {
-    pool.emplace_back([&, w] {
-      try {
-        for (size_t i = w; i < n; i += t) {
-          build_pair(db, l, *range_of[i], d.frames[i], &d.x[i * l.x_size()], &d.g[i * l.g_size()], &d.y[i * l.y_size()]);
-        }
-      } catch (const std::exception& e) {
-        errors[w] = e.what();
-      }
-    });
-  }
-  for (auto& th : pool) th.join();
-  for (const std::string& e : errors) {
-    if (!e.empty()) fail("mann: {}", e);
-  }
+  // Pairs are independent (each writes its own rows): the same bytes for any thread count.
+  parallel_for(n, std::min(threads, 64), [&](size_t i) {
+    try {
+      build_pair(db, l, *range_of[i], d.frames[i], &d.x[i * l.x_size()], &d.g[i * l.g_size()], &d.y[i * l.y_size()]);
+    } catch (const std::exception& e) {
+      fail("mann: {}", e.what());
+    }
+  });
   return d;
 }
 

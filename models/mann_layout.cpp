@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "motion/math.h"
+
 namespace trajaug {
 
 namespace {
@@ -82,7 +84,7 @@ void decode_mann_output(const MannLayout& l, const float* y, MannOutputState& s)
 void extrapolate_manifold(const float* phase, const float* frequency, const float* amplitude, int channels,
                           float seconds, float* m) {
   for (int c = 0; c < channels; ++c) {
-    const float p = 6.2831853f * (phase[c] + frequency[c] * seconds);
+    const float p = kTwoPiF * (phase[c] + frequency[c] * seconds);
     m[2 * c] = amplitude[c] * std::sin(p);
     m[2 * c + 1] = amplitude[c] * std::cos(p);
   }

@@ -7,13 +7,12 @@
 
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/math.h"
 #include "motion/plausibility.h"
 
 namespace trajaug {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Line-tracking cursor over the file text. Line ends are LF, CRLF or a lone CR.
 class Cursor {
@@ -507,7 +506,6 @@ Clip bvh_to_clip(const BvhFile& bvh, float units_to_m, const std::string& name) 
       ++col;
     }
   }
-  constexpr double kDeg = kPi / 180.0;
   for (int f = 0; f < bvh.num_frames; ++f) {
     const float* row = bvh.values.data() + static_cast<size_t>(f) * bvh.num_channels;
     for (int j = 0; j < nb; ++j) {
@@ -517,8 +515,8 @@ Clip bvh_to_clip(const BvhFile& bvh, float units_to_m, const std::string& name) 
         if (L.pos_col[a] >= 0) p[a] = row[L.pos_col[a]];
       }
       clip.pos(f, j) = p * units_to_m;
-      const Vec3 angles(static_cast<float>(row[L.rot_col[0]] * kDeg), static_cast<float>(row[L.rot_col[1]] * kDeg),
-                        static_cast<float>(row[L.rot_col[2]] * kDeg));
+      const Vec3 angles(static_cast<float>(row[L.rot_col[0]] * kDegToRad), static_cast<float>(row[L.rot_col[1]] * kDegToRad),
+                        static_cast<float>(row[L.rot_col[2]] * kDegToRad));
       clip.rot(f, j) = quat_from_euler(angles, L.order);
     }
   }
@@ -554,7 +552,6 @@ BvhFile clip_to_bvh(const Skeleton& skeleton, const Clip& clip, float units_to_m
   bvh.num_frames = clip.num_frames;
   bvh.frame_time_s = 1.0 / clip.fps;
   bvh.values.resize(static_cast<size_t>(clip.num_frames) * bvh.num_channels);
-  constexpr double kRad = 180.0 / kPi;
   for (int f = 0; f < clip.num_frames; ++f) {
     float* row = bvh.values.data() + static_cast<size_t>(f) * bvh.num_channels;
     int col = 0;
@@ -566,7 +563,7 @@ BvhFile clip_to_bvh(const Skeleton& skeleton, const Clip& clip, float units_to_m
         row[col++] = p.z();
       }
       const Vec3 e = quat_to_euler(clip.rot(f, j), order);
-      for (int a = 0; a < 3; ++a) row[col++] = static_cast<float>(e[a] * kRad);
+      for (int a = 0; a < 3; ++a) row[col++] = static_cast<float>(e[a] * kRadToDeg);
     }
   }
   return bvh;

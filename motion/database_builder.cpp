@@ -5,13 +5,14 @@
 #include <cmath>
 #include <filesystem>
 #include <sstream>
-#include <thread>
 
 #include <spdlog/spdlog.h>
 
 #include "motion/bvh.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/gait_label.h"
+#include "motion/parallel.h"
 #include "motion/plausibility.h"
 #include "motion/progress.h"
 #include "motion/yaml_config.h"
@@ -19,7 +20,6 @@
 namespace trajaug {
 
 namespace {
-constexpr float kRadToDeg = 57.29577951308232f;
 
 std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> out;
@@ -103,19 +103,6 @@ ImportOptions ImportOptions::from_yaml(const YamlMap& m, ImportOptions d) {
   d.label_file = m.string("label_file", d.label_file);
   d.holden_compatible = m.boolean("holden_compatible", d.holden_compatible);
   return d;
-}
-
-void infer_gait(float speed_mps, float angle_deg, const GaitThresholds& t, GaitSpeed* speed, GaitDirection* direction) {
-  if (speed_mps < t.idle_below_mps) {
-    *speed = GaitSpeed::kIdle;
-    *direction = GaitDirection::kForward;
-    return;
-  }
-  *speed = speed_mps > t.run_above_mps ? GaitSpeed::kRun : GaitSpeed::kWalk;
-  const float a = std::abs(angle_deg);
-  *direction = a <= t.forward_within_deg ? GaitDirection::kForward
-               : a >= t.backward_beyond_deg ? GaitDirection::kBackward
-                                            : GaitDirection::kSideways;
 }
 
 std::vector<uint8_t> detect_contacts(const std::vector<float>& speeds, float threshold_mps, int w) {
@@ -237,12 +224,9 @@ MotionDatabase build_clip_database(const Skeleton& skel, const SkeletonProfile& 
   db.gait_speed.resize(n);
   db.gait_direction.resize(n);
   for (int f = 0; f < n; ++f) {
-    const Vec3 v = db.bone_velocities[db.index(f, 0)];
-    const Vec3 facing = sim_rot[f] * Vec3::UnitZ();
-    const float speed = Vec3(v.x(), 0.0f, v.z()).norm();
-    float angle = 0.0f;
-    if (speed > 1e-6f) angle = std::atan2(facing.cross(v).y(), facing.dot(v)) * kRadToDeg;
-    infer_gait(speed, angle, profile.gait, &db.gait_speed[f], &db.gait_direction[f]);
+    const GaitLabel g = gait_from_velocity(db.bone_velocities[db.index(f, 0)], sim_rot[f] * Vec3::UnitZ(), profile.gait);
+    db.gait_speed[f] = g.speed;
+    db.gait_direction[f] = g.direction;
   }
   // Overrides: spans are in seconds of the source take.
   for (const GaitLabelSpan& s : labels) {
@@ -273,9 +257,8 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
   const int variants = options.mirror ? 2 : 1;
   const int jobs = static_cast<int>(clips.size()) * variants;
   std::vector<MotionDatabase> parts(jobs);
-  std::vector<std::string> errors(jobs);
   Progress progress("import: building clips", jobs, "clips");
-  auto work = [&](int i) {
+  parallel_for(static_cast<size_t>(jobs), options.threads, [&](size_t i) {
     struct Tick {
       Progress& p;
       ~Tick() { p.add(); }
@@ -287,24 +270,13 @@ MotionDatabase build_database(const Skeleton& skeleton, const SkeletonProfile& p
       } else {
         parts[i] = build_clip_database(skeleton, profile, mirror_clip(skeleton, c), options, labels);
       }
-    } catch (const Error& e) {
-      errors[i] = e.what();
-    } catch (const std::exception& e) {  // e.g. bad_alloc: report it, never terminate a worker
-      errors[i] = fmt::format("clip '{}': {}", clips[i / variants].name, e.what());
+    } catch (const Error&) {
+      throw;
+    } catch (const std::exception& e) {  // e.g. bad_alloc: an Error naming the clip
+      fail("clip '{}': {}", clips[i / variants].name, e.what());
     }
-  };
-  const int threads = std::clamp(options.threads, 1, std::max(1, jobs));
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      for (int i = t; i < jobs; i += threads) work(i);
-    });
-  }
-  for (auto& th : pool) th.join();
+  });
   progress.finish();
-  for (const auto& e : errors) {
-    if (!e.empty()) throw Error(e);
-  }
   MotionDatabase db;
   int total = 0;
   for (const auto& p : parts) total += p.num_frames;

@@ -11,6 +11,7 @@
 #include "motion/clip.h"
 #include "motion/clip_ops.h"
 #include "motion/database.h"
+#include "motion/gait_label.h"  // infer_gait, gait_from_velocity
 #include "motion/skeleton.h"
 #include "motion/skeleton_profile.h"
 
@@ -84,9 +85,6 @@ MotionDatabase import_bvh(const std::vector<std::string>& paths, const SkeletonP
 // Velocities and angular velocities (parent frame) of frames [start, start+count)
 // by central differences, with the reference's linear extrapolation at both ends.
 void compute_velocities(MotionDatabase& db, int start, int count);
-
-// Gait of one frame from root speed and the facing-vs-velocity angle.
-void infer_gait(float speed_mps, float angle_deg, const GaitThresholds& t, GaitSpeed* speed, GaitDirection* direction);
 
 // Contacts from speeds: speed < threshold, then a majority vote over a window of
 // `filter_frames` (offsets -w/2 .. w-w/2-1; contact when at least ceil(w/2) vote for it).

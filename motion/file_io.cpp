@@ -211,38 +211,67 @@ uint32_t crc32(const void* data, size_t size, uint32_t crc) {
   return ~crc;
 }
 
-void write_framed_file(const std::string& path, const char magic[4], uint32_t version, const std::vector<uint8_t>& body) {
-  BinaryWriter w;
+void begin_frame(BinaryWriter& w, const char magic[4], uint32_t version) {
   w.put_bytes(magic, 4);
   w.put<uint32_t>(version);
-  w.put<uint64_t>(body.size());
-  w.put_bytes(body.data(), body.size());
-  w.put<uint32_t>(crc32(w.bytes().data(), w.bytes().size()));
+  w.put<uint64_t>(0);  // the body size, patched by end_frame()
+}
+
+void end_frame(BinaryWriter& w) {
+  std::vector<uint8_t>& bytes = w.bytes();
+  if (bytes.size() < kFrameHeaderBytes) fail("end_frame: {} bytes, no frame header (begin_frame first)", bytes.size());
+  const uint64_t body = bytes.size() - kFrameHeaderBytes;
+  std::memcpy(bytes.data() + 8, &body, sizeof(body));
+  w.put<uint32_t>(crc32(bytes.data(), bytes.size()));
+}
+
+FramedBody unframe(const uint8_t* data, size_t size, const std::string& source, const FrameSpec& spec) {
+  constexpr size_t kMin = kFrameHeaderBytes + 4;
+  if (size == 0) fail("{}: truncated: the file is empty (0 bytes), shorter than a {} header", source, spec.what);
+  if (size < kMin) fail("{}: truncated: {} bytes is shorter than a {} header", source, size, spec.what);
+  if (std::memcmp(data, spec.magic, 4) != 0) {
+    fail("{}: not a {} (magic '{}' missing)", source, spec.what, std::string(spec.magic, 4));
+  }
+  FramedBody b;
+  uint64_t body;
+  std::memcpy(&b.version, data + 4, 4);
+  std::memcpy(&body, data + 8, 8);
+  if (b.version < spec.min_version || b.version > spec.max_version) {
+    fail("{}: {} format version {}, this build reads versions {} to {}{}{}", source, spec.what, b.version,
+         spec.min_version, spec.max_version, spec.version_fix ? "; " : "", spec.version_fix ? spec.version_fix : "");
+  }
+  if (body != size - kMin) {
+    fail("{}: truncated or padded: header says {} body bytes, the file holds {}", source, body, size - kMin);
+  }
+  uint32_t stored;
+  std::memcpy(&stored, data + size - 4, 4);
+  const uint32_t actual = crc32(data, size - 4);
+  if (stored != actual) fail("{}: corrupt: CRC-32 {:08x} does not match the stored {:08x}", source, actual, stored);
+  b.data = data + kFrameHeaderBytes;
+  b.size = static_cast<size_t>(body);
+  return b;
+}
+
+void write_framed_file(const std::string& path, const char magic[4], uint32_t version, const std::vector<uint8_t>& body) {
+  BinaryWriter w;
+  begin_frame(w, magic, version);
+  w.put_array(body);
+  end_frame(w);
   write_file_atomic(path, w.bytes().data(), w.bytes().size());
 }
 
 std::vector<uint8_t> read_framed_file(const std::string& path, const char magic[4], const char* what,
                                       uint32_t min_version, uint32_t max_version, uint32_t* version,
                                       int64_t max_bytes) {
-  constexpr size_t kHeader = 16;
-  std::vector<uint8_t> bytes = read_binary_file(path, max_bytes);
-  if (bytes.size() < kHeader + 4) fail("{}: truncated: {} bytes is shorter than a {} header", path, bytes.size(), what);
-  if (std::memcmp(bytes.data(), magic, 4) != 0) fail("{}: not a {} (magic '{}' missing)", path, what, std::string(magic, 4));
-  uint32_t v;
-  uint64_t body;
-  std::memcpy(&v, bytes.data() + 4, 4);
-  std::memcpy(&body, bytes.data() + 8, 8);
-  if (v < min_version || v > max_version) {
-    fail("{}: {} format version {}, this build reads versions {} to {}", path, what, v, min_version, max_version);
-  }
-  if (body != bytes.size() - kHeader - 4) {
-    fail("{}: truncated or padded: header says {} body bytes, the file holds {}", path, body, bytes.size() - kHeader - 4);
-  }
-  uint32_t stored;
-  std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
-  if (stored != crc32(bytes.data(), bytes.size() - 4)) fail("{}: corrupt: CRC-32 mismatch", path);
-  if (version) *version = v;
-  return std::vector<uint8_t>(bytes.begin() + kHeader, bytes.end() - 4);
+  const std::vector<uint8_t> bytes = read_binary_file(path, max_bytes);
+  FrameSpec spec;
+  spec.magic = magic;
+  spec.what = what;
+  spec.min_version = min_version;
+  spec.max_version = max_version;
+  const FramedBody b = unframe(bytes.data(), bytes.size(), path, spec);
+  if (version) *version = b.version;
+  return std::vector<uint8_t>(b.data, b.data + b.size);
 }
 
 }  // namespace trajaug

@@ -139,10 +139,45 @@ class BinaryReader {
   std::string source_;
 };
 
-// The framing of our own binary formats: char[4] magic, uint32 version,
-// uint64 body size, the body, uint32 CRC-32 of every byte before it; written
-// atomically. The reader checks all four and names the file and the fault;
-// it returns the body and its version (one of `min_version`..`max_version`).
+// The framing of our own binary formats (.tadb, .ckpt, mann.bin):
+//
+//   offset 0  char[4]  magic
+//          4  uint32   format version
+//          8  uint64   body size in bytes
+//         16  body
+//   16+size   uint32   CRC-32 of every byte before it
+constexpr size_t kFrameHeaderBytes = 16;
+
+// Framing in memory, for a body written straight into `w` (no copy of it):
+// begin_frame() puts the header with a body size of 0 into an empty `w`;
+// end_frame() patches the size to what `w` holds past the header and appends
+// the CRC.
+void begin_frame(BinaryWriter& w, const char magic[4], uint32_t version);
+void end_frame(BinaryWriter& w);
+
+// What a reader expects of a framed file, for its checks and messages.
+struct FrameSpec {
+  const char* magic = nullptr;  // 4 characters
+  const char* what = nullptr;   // the format in messages, e.g. "trajaug checkpoint", ".tadb"
+  uint32_t min_version = 1, max_version = 1;
+  const char* version_fix = nullptr;  // appended to the version refusal, e.g. "re-import the source"
+};
+
+// The body of framed bytes (a view into `data`) and its version. Checks, in
+// this order: an empty or shorter-than-a-header input (both "truncated"; an
+// empty one is named so), the magic, the version (before the CRC, so another
+// version is reported as such), the body size against the size (truncated or
+// padded), the CRC; each refusal is an Error naming `source` and the fault.
+struct FramedBody {
+  const uint8_t* data = nullptr;
+  size_t size = 0;
+  uint32_t version = 0;
+};
+FramedBody unframe(const uint8_t* data, size_t size, const std::string& source, const FrameSpec& spec);
+
+// Framed files on disk: written atomically (write_file_atomic); read whole
+// (at most `max_bytes`) and checked by unframe(). read_framed_file returns a
+// copy of the body and its version (one of `min_version`..`max_version`).
 void write_framed_file(const std::string& path, const char magic[4], uint32_t version, const std::vector<uint8_t>& body);
 std::vector<uint8_t> read_framed_file(const std::string& path, const char magic[4], const char* what,
                                       uint32_t min_version, uint32_t max_version, uint32_t* version,

@@ -8,6 +8,7 @@
 #include "motion/database_builder.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/gait_label.h"
 
 namespace trajaug {
 
@@ -15,7 +16,6 @@ namespace {
 constexpr int64_t kMaxFile = int64_t{16} << 30;
 // The same joint cap as .tadb: it also keeps F * B * 4 far from size_t overflow.
 constexpr uint32_t kMaxBones = 4096;
-constexpr float kRadToDeg = 57.29577951308232f;
 
 // Reads one `uint32 F, uint32 B, float32[F*B*dims]` block; the first block fixes
 // F and B (passed as 0) and every later one must repeat them.
@@ -187,12 +187,9 @@ MotionDatabase load_holden_database(const std::string& path, const std::vector<s
   db.gait_direction.resize(nf);
   for (uint32_t f = 0; f < nf; ++f) {
     const size_t i = static_cast<size_t>(f) * nb;
-    const Vec3 v = db.bone_velocities[i];
-    const Vec3 facing = db.bone_rotations[i] * Vec3::UnitZ();
-    const float speed = Vec3(v.x(), 0.0f, v.z()).norm();
-    float angle = 0.0f;
-    if (speed > 1e-6f) angle = std::atan2(facing.cross(v).y(), facing.dot(v)) * kRadToDeg;
-    infer_gait(speed, angle, thresholds, &db.gait_speed[f], &db.gait_direction[f]);
+    const GaitLabel g = gait_from_velocity(db.bone_velocities[i], db.bone_rotations[i] * Vec3::UnitZ(), thresholds);
+    db.gait_speed[f] = g.speed;
+    db.gait_direction[f] = g.direction;
   }
 
   const std::string stem = std::filesystem::path(path).stem().string();

@@ -18,6 +18,19 @@ using Quat = Eigen::Quaternionf;
 using Mat3 = Eigen::Matrix3f;
 using Mat32 = Eigen::Matrix<float, 3, 2>;
 
+// Angle constants, defined here once. The float forms are the doubles rounded
+// to float (bit-identical to the float literals they replaced, e.g.
+// 57.29577951308232f and 6.2831853f); use them in float arithmetic so an
+// expression is not silently promoted to double.
+inline constexpr double kPi = 3.14159265358979323846;
+inline constexpr double kTwoPi = 2.0 * kPi;
+inline constexpr double kDegToRad = kPi / 180.0;
+inline constexpr double kRadToDeg = 180.0 / kPi;
+inline constexpr float kPiF = static_cast<float>(kPi);
+inline constexpr float kTwoPiF = static_cast<float>(kTwoPi);
+inline constexpr float kDegToRadF = static_cast<float>(kDegToRad);
+inline constexpr float kRadToDegF = static_cast<float>(kRadToDeg);
+
 // An Euler order names the axes in the order their angles are listed, with the
 // BVH meaning: "ZYX" is R = Rz(a0) * Ry(a1) * Rx(a2) (intrinsic, the first axis
 // outermost). Every one of the six Tait-Bryan orders is supported.

@@ -10,7 +10,6 @@ namespace trajaug {
 
 namespace {
 constexpr char kMagic[4] = {'T', 'A', 'D', 'B'};
-constexpr size_t kHeader = 16;
 constexpr int64_t kMaxFile = int64_t{16} << 30;
 
 std::vector<Vec3> get_vec3s(BinaryReader& r, size_t n, const char* what) {
@@ -28,9 +27,7 @@ std::vector<Quat> get_quats(BinaryReader& r, size_t n, const char* what) {
 std::vector<uint8_t> serialize_tadb(const MotionDatabase& db) {
   db.validate();
   BinaryWriter w;
-  w.put_bytes(kMagic, 4);
-  w.put<uint32_t>(kTadbVersion);
-  w.put<uint64_t>(0);  // body size, patched below
+  begin_frame(w, kMagic, kTadbVersion);
   w.put_string(db.profile);
   w.put<float>(db.fps);
   w.put<int32_t>(db.num_frames);
@@ -90,33 +87,21 @@ std::vector<uint8_t> serialize_tadb(const MotionDatabase& db) {
       w.put_array(*v);
     }
   }
-  auto& bytes = w.bytes();
-  const uint64_t body = bytes.size() - kHeader;
-  std::memcpy(bytes.data() + 8, &body, sizeof(body));
-  const uint32_t crc = crc32(bytes.data(), bytes.size());
-  w.put(crc);
-  return std::move(bytes);
+  end_frame(w);
+  return std::move(w.bytes());
 }
 
 MotionDatabase deserialize_tadb(const uint8_t* data, size_t size, const std::string& source) {
-  if (size < kHeader + 4) fail("{}: truncated: {} bytes is shorter than a .tadb header", source, size);
-  if (std::memcmp(data, kMagic, 4) != 0) fail("{}: not a trajaug database (.tadb magic missing)", source);
-  uint32_t version;
-  uint64_t body;
-  std::memcpy(&version, data + 4, 4);
-  std::memcpy(&body, data + 8, 8);
-  if (version < 1 || version > kTadbVersion) {
-    fail("{}: .tadb format version {}, this build reads versions 1 to {}; re-import the source", source, version, kTadbVersion);
-  }
-  if (body != size - kHeader - 4) {
-    fail("{}: truncated or padded: header says {} body bytes, the file holds {}", source, body, size - kHeader - 4);
-  }
-  uint32_t stored;
-  std::memcpy(&stored, data + size - 4, 4);
-  const uint32_t actual = crc32(data, size - 4);
-  if (stored != actual) fail("{}: corrupt: CRC-32 {:08x} does not match the stored {:08x}", source, actual, stored);
+  FrameSpec spec;
+  spec.magic = kMagic;
+  spec.what = ".tadb";
+  spec.min_version = 1;
+  spec.max_version = kTadbVersion;
+  spec.version_fix = "re-import the source";
+  const FramedBody framed = unframe(data, size, source, spec);
+  const uint32_t version = framed.version;
 
-  BinaryReader r(data + kHeader, static_cast<size_t>(body), source);
+  BinaryReader r(framed.data, framed.size, source);
   MotionDatabase db;
   db.profile = r.get_string("profile name");
   db.fps = r.get<float>("fps");

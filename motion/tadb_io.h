@@ -7,6 +7,7 @@
 //         16  body     (little-endian; layout in docs/FORMATS.md)
 //   16+size   uint32   CRC-32 of every byte before it
 //
+// (the shared framing of motion/file_io.h: begin_frame/end_frame, unframe).
 // Written to a temporary name and renamed. The loader refuses a file that is
 // short, corrupt (CRC or inner sizes), of another version, or whose values are
 // non-finite, naming the file and the fault.

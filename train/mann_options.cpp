@@ -18,21 +18,13 @@ MannTrainOptions MannTrainOptions::from_yaml(const YamlMap& m, MannTrainOptions 
   const int layers = m.integer("layers", static_cast<int>(d.hidden.size()) + 1, 1, 16);
   d.hidden.assign(static_cast<size_t>(layers - 1), width);
   d.dropout = static_cast<float>(m.number("dropout", d.dropout, 0.0, 0.95));
-  d.epochs = m.integer("epochs", d.epochs, 1, 1 << 20);
-  d.iterations = m.integer64("iterations", d.iterations, 0, int64_t{1} << 40);
-  d.batch_size = m.integer("batch_size", d.batch_size, 1, 1 << 16);
-  d.learning_rate = static_cast<float>(m.number("learning_rate", d.learning_rate, 1e-12, 10.0));
-  d.weight_decay = static_cast<float>(m.number("weight_decay", d.weight_decay, 0.0, 1.0));
-  d.restart_epochs = m.integer("restart_epochs", d.restart_epochs, 1, 1 << 20);
-  d.restart_mult = static_cast<float>(m.number("restart_mult", d.restart_mult, 1.0, 100.0));
+  d.schedule = TrainSchedule::from_yaml(m, d.schedule);
   d.foot_skating_weight = static_cast<float>(m.number("foot_skating_weight", d.foot_skating_weight, 0.0, 1e6));
   d.bone_length_weight = static_cast<float>(m.number("bone_length_weight", d.bone_length_weight, 0.0, 1e6));
   d.gating_phase_noise = static_cast<float>(m.number("gating_phase_noise", d.gating_phase_noise, 0.0, 0.5));
   d.gating_amplitude_noise = static_cast<float>(m.number("gating_amplitude_noise", d.gating_amplitude_noise, 0.0, 2.0));
   d.pose_noise = static_cast<float>(m.number("pose_noise", d.pose_noise, 0.0, 10.0));
   d.rollout_frames = m.integer("rollout_frames", d.rollout_frames, 1, 60);
-  d.checkpoint_every = m.integer64("checkpoint_every", d.checkpoint_every, 1, int64_t{1} << 40);
-  d.log_every = m.integer("log_every", d.log_every, 1, 1 << 24);
   d.seed = static_cast<uint64_t>(m.integer64("seed", static_cast<int64_t>(d.seed), 0, int64_t{1} << 53));
   try {
     d.validate();
@@ -43,11 +35,10 @@ MannTrainOptions MannTrainOptions::from_yaml(const YamlMap& m, MannTrainOptions 
 }
 
 void MannTrainOptions::validate() const {
-  if (experts < 1 || gating_hidden < 1 || epochs < 1 || batch_size < 1 || restart_epochs < 1) {
-    fail("mann: experts, gating width, epochs, batch size and restart period must be positive");
-  }
+  schedule.validate("mann");
+  if (experts < 1) fail("mann: experts {} must be at least 1", experts);
+  if (gating_hidden < 1) fail("mann: gating_hidden {} must be at least 1", gating_hidden);
   if (!(dropout >= 0.0f && dropout < 1.0f)) fail("mann: dropout {} must be in [0, 1)", dropout);
-  if (!(restart_mult >= 1.0f)) fail("mann: restart multiplier {} must be at least 1", restart_mult);
   if (!(gating_phase_noise >= 0.0f && gating_phase_noise <= 0.5f)) {
     fail("mann: gating_phase_noise {} must be in [0, 0.5] cycles", gating_phase_noise);
   }
@@ -62,8 +53,9 @@ std::string MannTrainOptions::signature() const {
   return fmt::format(
       "mann experts={} gating={} hidden=[{}] dropout={:a} batch={} lr={:a} wd={:a} restart={} mult={:a} fs={:a} bl={:a} "
       "seed={} iterations={}{}{}",
-      experts, gating_hidden, fmt::join(hidden, ","), dropout, batch_size, learning_rate, weight_decay, restart_epochs,
-      restart_mult, foot_skating_weight, bone_length_weight, seed, iterations,
+      experts, gating_hidden, fmt::join(hidden, ","), dropout, schedule.batch_size, schedule.learning_rate,
+      schedule.weight_decay, schedule.restart_epochs, schedule.restart_mult, foot_skating_weight, bone_length_weight,
+      seed, schedule.iterations,
       // Absent when off: a signature (and the stage cache keyed on it) of a
       // run without noise stays what it was.
       gating_phase_noise > 0.0f || gating_amplitude_noise > 0.0f || pose_noise > 0.0f

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "motion/database.h"
+#include "train/train_schedule.h"
 
 namespace trajaug {
 
@@ -23,16 +24,17 @@ struct MannTrainOptions {
   int gating_hidden = 128;
   std::vector<int> hidden = {512, 512};  // three motion layers
   float dropout = 0.3f;
-  int epochs = 250;
-  // > 0: train exactly this many batches instead of `epochs` passes (one
-  // budget for datasets of different sizes); the cosine schedule is then one
-  // decay over the run (no warm restarts).
-  int64_t iterations = 0;
-  int batch_size = 32;
-  float learning_rate = 1e-3f;
-  float weight_decay = 1e-4f;
-  int restart_epochs = 10;
-  float restart_mult = 2.0f;
+  // Epochs, batches, AdamW with cosine warm restarts, checkpoint and log
+  // intervals (train/train_schedule.h): the paper's 250 epochs at lr 1e-3,
+  // batch 32, weight decay 1e-4, restarts after 10 epochs, each next 2x longer.
+  TrainSchedule schedule = [] {
+    TrainSchedule s;
+    s.epochs = 250;
+    s.learning_rate = 1e-3f;
+    s.checkpoint_every = 5000;
+    s.log_every = 100;
+    return s;
+  }();
   float foot_skating_weight = 0.1f;
   float bone_length_weight = 0.001f;
   // Training-side robustness (issue 11): the run-time controller feeds the
@@ -55,17 +57,14 @@ struct MannTrainOptions {
   // over the run. 1: teacher forcing (each pair alone, the paper's). Costs K
   // forward and backward passes per iteration.
   int rollout_frames = 4;
-  int64_t checkpoint_every = 5000;
-  int log_every = 100;
   uint64_t seed = 1234;
   int threads = 1;
 
   // Section `mann:` with keys experts, gating_hidden, width, layers, dropout,
-  // epochs, iterations, batch_size, learning_rate, weight_decay, restart_epochs,
-  // restart_mult, foot_skating_weight, bone_length_weight,
-  // gating_phase_noise, gating_amplitude_noise, pose_noise, rollout_frames,
-  // checkpoint_every,
-  // log_every, seed.
+  // the schedule's (epochs, iterations, batch_size, learning_rate,
+  // weight_decay, restart_epochs, restart_mult, checkpoint_every, log_every),
+  // foot_skating_weight, bone_length_weight, gating_phase_noise,
+  // gating_amplitude_noise, pose_noise, rollout_frames, seed.
   static MannTrainOptions from_yaml(const YamlMap& m, MannTrainOptions defaults);
   void validate() const;
   std::string signature() const;

@@ -10,6 +10,7 @@
 
 #include "motion/database.h"
 #include "train/optimizer.h"
+#include "train/train_schedule.h"
 
 namespace trajaug {
 
@@ -19,34 +20,30 @@ struct PhaseOptions {
   int channels = 5;         // C latent curves / phase channels
   float window_s = 2.0f;    // the window, centred on the frame
   float sample_fps = 30.0f; // the window's sampling rate (a stride over the database's frames)
-  int epochs = 30;
-  // > 0: train exactly this many batches instead of `epochs` passes (one
-  // budget for datasets of different sizes); the cosine schedule is then one
-  // decay over the run (no warm restarts).
-  int64_t iterations = 0;
-  int batch_size = 32;
-  float learning_rate = 1e-4f;
-  float weight_decay = 1e-4f;
-  int restart_epochs = 10;  // cosine warm restarts: the first period, in epochs
-  float restart_mult = 2.0f;  // each period this much longer than the last
-  int64_t checkpoint_every = 1000;
-  int log_every = 50;
+  // Epochs over the frames, batches, AdamW with cosine warm restarts,
+  // checkpoint and log intervals (train/train_schedule.h): 30 epochs at lr
+  // 1e-4, batch 32, weight decay 1e-4, restarts after 10 epochs, each next 2x
+  // longer; a checkpoint every 1000 iterations, a loss row every 50.
+  TrainSchedule schedule = [] {
+    TrainSchedule s;
+    s.epochs = 30;
+    s.learning_rate = 1e-4f;
+    s.checkpoint_every = 1000;
+    s.log_every = 50;
+    return s;
+  }();
   uint64_t seed = 1234;
   int threads = 1;
 
-  // Section `phases:` with keys channels, window_s, sample_fps, epochs, iterations, batch_size,
-  // learning_rate, weight_decay, restart_epochs, restart_mult,
-  // checkpoint_every, log_every, seed.
+  // Section `phases:` with keys channels, window_s, sample_fps, the
+  // schedule's (epochs, iterations, batch_size, learning_rate, weight_decay,
+  // restart_epochs, restart_mult, checkpoint_every, log_every), seed.
   static PhaseOptions from_yaml(const YamlMap& m, PhaseOptions defaults);
   void validate() const;
   int stride(float fps) const;           // database frames between samples (>= 1)
   int window_samples(float fps) const;   // odd
   std::string signature() const;
 };
-
-// Cosine annealing with warm restarts (SGDR): lr0/2 (1 + cos(pi t / P_i)),
-// periods P_0 = first iterations, P_{i+1} = mult P_i. Stateless.
-float cosine_restart_lr(float lr0, int64_t step, int64_t first_period, float mult);
 
 struct PhaseReport {
   int64_t iterations = 0;

@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "motion/math.h"
+
 namespace trajaug::synth {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // LaFAN1 joint indices (lafan1_skeleton order).
 enum Joint {

@@ -10,10 +10,9 @@ constexpr double kFar = 1e9;
 
 double lerp(double a, double b, double t) { return a + (b - a) * t; }
 double wrap_angle(double a) {
-  constexpr double kTwoPi = 6.283185307179586;
-  a = std::fmod(a + 3.141592653589793, kTwoPi);
+  a = std::fmod(a + kPi, kTwoPi);
   if (a < 0) a += kTwoPi;
-  return a - 3.141592653589793;
+  return a - kPi;
 }
 
 Vec3 sample(const std::vector<Vec3>& v, double t, double dt) {

@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "motion/math.h"
+
 namespace trajaug::synth {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Critically damped spring toward `goal` (Holden's "spring_damper_exact" form).
 void spring(double& x, double& v, double goal, double halflife_s, double dt) {

@@ -2,11 +2,11 @@
 
 #include <cmath>
 #include <filesystem>
-#include <thread>
 
 #include "motion/bvh.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/parallel.h"
 #include "motion/skeleton_profile.h"
 #include "motion/synth/body_pose.h"
 #include "motion/synth/footsteps.h"
@@ -141,25 +141,14 @@ SynthCapture generate_capture(const SynthOptions& o) {
   }
   if (kept.empty()) fail("synth: {} minutes leave no take of at least 5 s", o.minutes);
   cap.takes.resize(kept.size());
-  std::vector<std::string> errors(kept.size());
   // Each take has its own random stream, so threads change nothing in the output.
-  const int threads = std::clamp(o.threads, 1, static_cast<int>(kept.size()));
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      for (size_t i = t; i < kept.size(); i += threads) {
-        try {
-          cap.takes[i] = make_take(cap.skeleton, kept[i], o, i);
-        } catch (const std::exception& e) {
-          errors[i] = e.what();
-        }
-      }
-    });
-  }
-  for (auto& th : pool) th.join();
-  for (const auto& e : errors) {
-    if (!e.empty()) throw Error(e);
-  }
+  parallel_for(kept.size(), o.threads, [&](size_t i) {
+    try {
+      cap.takes[i] = make_take(cap.skeleton, kept[i], o, i);
+    } catch (const std::exception& e) {
+      throw Error(e.what());  // bad_alloc too reaches main() as an Error
+    }
+  });
   return cap;
 }
 

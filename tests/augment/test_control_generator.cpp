@@ -8,7 +8,7 @@
 
 #include <unistd.h>
 
-#include "augment/control_generator.h"
+#include "control/control_generator.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "motion/yaml_config.h"

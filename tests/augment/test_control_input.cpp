@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "augment/control_input.h"
+#include "control/control_input.h"
 #include "motion/error.h"
 
 namespace trajaug {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <vector>
 
-#include "augment/control_path.h"
+#include "control/control_path.h"
 #include "motion/error.h"
 
 namespace trajaug {
@@ -33,18 +33,34 @@ TEST(ControlPath, StitchedContinuousInPositionAndTangentAtEveryJoint) {
   }
 }
 
-TEST(ControlPath, UnstitchedSegmentsWouldFailTheJointCheck) {
-  // The joint check can fail: consecutive raw segments both start at the origin
-  // with unrelated tangents.
-  Random rng(7);
-  int breaks = 0;
-  ControlSegment prev = sample_control_segment(SegmentRadii{}, rng);
-  for (int k = 0; k < 50; ++k) {
-    const ControlSegment next = sample_control_segment(SegmentRadii{}, rng);
-    breaks += (prev.end_tangent() - next.start_tangent()).norm() > 1e-4;
-    prev = next;
+// Stitching moves each raw segment rigidly (a rotation and a translation, no
+// scale, no mirror): through the path, each placed segment keeps its raw
+// chord, arc length and signed turn; the first is placed as it is.
+TEST(ControlPath, EachSegmentIsPlacedByARigidMotion) {
+  const ControlPath p = make_path(50, 7);
+  auto cross = [](const Vec2d& a, const Vec2d& b) { return a.x() * b.y() - a.y() * b.x(); };
+  EXPECT_LT((p.position(p.placed(0).s_end_m) - p.placed(0).segment.x3).norm(), 1e-6);
+  int moved = 0;
+  for (int k = 0; k < p.num_segments(); ++k) {
+    const auto& pl = p.placed(k);
+    const ControlSegment& raw = pl.segment;
+    const double s0 = pl.s_start_m, s1 = pl.s_end_m;
+    // The chord from start to end, and the arc length (a brute-force polyline of the raw segment).
+    ASSERT_NEAR((p.position(s1) - p.position(s0)).norm(), (raw.x3 - raw.x1).norm(), 1e-6) << "segment " << k;
+    double arc = 0.0;
+    const int n = 20000;
+    for (int j = 1; j <= n; ++j) {
+      arc += (raw.position(raw.length_param() * j / n) - raw.position(raw.length_param() * (j - 1) / n)).norm();
+    }
+    ASSERT_NEAR(s1 - s0, arc, 1e-5 * arc) << "segment " << k;
+    // The signed turn from the start to the end tangent (a mirror flips its sign).
+    const Vec2d t0 = p.tangent(s0 + 1e-6), t1 = p.tangent(s1 - 1e-6);
+    const double turn = std::atan2(cross(t0, t1), t0.dot(t1));
+    const double raw_turn = std::atan2(cross(raw.start_tangent(), raw.end_tangent()), raw.start_tangent().dot(raw.end_tangent()));
+    ASSERT_NEAR(std::remainder(turn - raw_turn, 6.283185307179586), 0.0, 1e-3) << "segment " << k;
+    moved += k > 0 && (pl.start_m() - raw.x1).norm() > 1e-3;
   }
-  EXPECT_GT(breaks, 45);
+  EXPECT_GE(moved, 45);  // the segments really were moved off the origin
 }
 
 TEST(ControlPath, ArcLengthParameterisation) {

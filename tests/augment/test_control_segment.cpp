@@ -3,12 +3,12 @@
 #include <cmath>
 #include <vector>
 
-#include "augment/control_segment.h"
+#include "control/control_segment.h"
+#include "motion/math.h"
 
 namespace trajaug {
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586476925;
 // Chi-square critical value at p = 0.001 for 11 degrees of freedom (12 bins).
 constexpr double kChi2Df11P001 = 31.264;
 
@@ -87,12 +87,22 @@ TEST(ControlSegment, AnglesAndRadiiAreUniform) {
   EXPECT_LT(chi_square(r2, expected), kChi2Df11P001);
 }
 
-TEST(ControlSegment, AngleTestRejectsANonUniformSource) {
-  // The statistic above can fail: angles squeezed into half the circle do.
-  std::vector<int> counts(12);
-  Random rng(3);
-  for (int i = 0; i < 5000; ++i) ++counts[static_cast<int>(rng.uniform(0.0, kTwoPi) * 0.5 / kTwoPi * 12)];
-  EXPECT_GT(chi_square(counts, 5000.0 / 12), kChi2Df11P001);
+// Chi-square critical value at p = 0.001 for 15 degrees of freedom (16 cells).
+constexpr double kChi2Df15P001 = 37.697;
+
+// The two polar draws are independent (the paper draws x2 and x3 on their own
+// circles): the joint histogram of (theta1, theta2) over 4 x 4 quadrant cells
+// is uniform. Uniform marginals alone (the test above) would pass a sampler
+// that derived theta2 from theta1.
+TEST(ControlSegment, TheTwoAnglesAreDrawnIndependently) {
+  const int n = 8000, bins = 4;
+  std::vector<int> joint(bins * bins);
+  for (const ControlSegment& c : draw(n, 17)) {
+    const int a = std::min(bins - 1, static_cast<int>(c.theta1_rad / kTwoPi * bins));
+    const int b = std::min(bins - 1, static_cast<int>(c.theta2_rad / kTwoPi * bins));
+    ++joint[a * bins + b];
+  }
+  EXPECT_LT(chi_square(joint, static_cast<double>(n) / (bins * bins)), kChi2Df15P001);
 }
 
 TEST(ControlSegment, SplinePassesThroughThePointsC2AndNatural) {

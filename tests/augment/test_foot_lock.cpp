@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "augment/foot_lock.h"
+#include "control/foot_lock.h"
 #include "motion/error.h"
 
 namespace trajaug {

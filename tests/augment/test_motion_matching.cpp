@@ -1,31 +1,24 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
-#include "augment/character_sim.h"
-#include "augment/feature_search.h"
-#include "augment/features.h"
 #include "augment/motion_matching.h"
+#include "control/character_sim.h"
+#include "control/feature_search.h"
+#include "control/features.h"
 #include "motion/database_builder.h"
 #include "motion/error.h"
 #include "motion/synth/synth_capture.h"
 #include "motion/random.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
 
 // Two minutes of the procedural capture, mirrored, at 60 Hz.
 const MotionDatabase& source() {
-  static const MotionDatabase db = [] {
-    SynthOptions o;
-    o.seed = 11;
-    o.minutes = 2.0;
-    o.standing_take_s = 8.0;
-    ImportOptions opt;
-    opt.mirror = true;
-    opt.threads = 2;
-    return capture_database(generate_capture(o), opt);
-  }();
+  static const MotionDatabase db = test_fixture::procedural_database(2.0, 8.0, test_fixture::Mirror::kYes, 11, 2);
   return db;
 }
 
@@ -130,13 +123,25 @@ TEST(Search, KdTreeEqualsBruteForceOnNearAndHardQueries) {
 TEST(Search, CandidatesSkipRangeEnds) {
   const MotionDatabase& db = source();
   const auto c = search_candidates(db, 20);
+  // The oracle: every frame of every range but its last 20, in order.
+  std::vector<uint32_t> expected;
+  for (const ClipRange& r : db.ranges) {
+    for (int f = r.start; f < r.stop - 20; ++f) expected.push_back(static_cast<uint32_t>(f));
+  }
+  ASSERT_GT(db.ranges.size(), 1u);
+  ASSERT_FALSE(c.empty());
+  EXPECT_EQ(c.size(), expected.size());
+  EXPECT_TRUE(c == expected);
+  int in_a_range = 0;
   for (uint32_t f : c) {
     for (const ClipRange& r : db.ranges) {
       if (static_cast<int>(f) >= r.start && static_cast<int>(f) < r.stop) {
+        ++in_a_range;
         EXPECT_LT(static_cast<int>(f), r.stop - 20);
       }
     }
   }
+  EXPECT_EQ(in_a_range, static_cast<int>(c.size()));  // each candidate in exactly one range
   EXPECT_THROW(search_candidates(db, 1000000), Error);
 }
 
@@ -288,7 +293,7 @@ TEST(MotionMatching, ResetFindsTheClosestFrame) {
 }  // namespace
 }  // namespace trajaug
 
-#include "augment/recorded_control.h"
+#include "control/recorded_control.h"
 
 namespace trajaug {
 namespace {
@@ -299,10 +304,12 @@ namespace {
 TEST(MotionMatching, RecordedHumanSteeringRunsItsFullLength) {
   const MotionMatchingData& d = mm_data();
   for (const char* name : {"simulation_walk.bin", "simulation_run.bin"}) {
-    const ControlTrajectory c = load_recorded_control(std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/" + name);
+    const ControlTrajectory c = load_recorded_control(test_fixture::recording(name));
     MotionMatchingController mm(d);
     const int hips = d.db.skeleton.roles.hips;
-    double lag = 0.0;
+    ASSERT_FALSE(c.path.empty()) << name << ": the recording has no path to follow";
+    double lag = 0.0, still = 0.0, step_error = 0.0, step_still = 0.0;
+    std::vector<Vec3> roots;
     float lowest = 0.0f;
     for (int k = 0; k < c.num_frames(); ++k) {
       const Pose& p = mm.step(c.inputs[k]);
@@ -311,13 +318,36 @@ TEST(MotionMatching, RecordedHumanSteeringRunsItsFullLength) {
       for (size_t b = 0; b < w.size(); ++b) lowest = std::min(lowest, w[b].y());
       ASSERT_GT(w[hips].y(), 0.5f) << name << " frame " << k;
       ASSERT_LT(w[hips].y(), 1.2f) << name << " frame " << k;
-      if (!c.path.empty()) lag += (Vec3(p.positions[0].x(), 0, p.positions[0].z()) - (c.path[k] - c.path[0])).norm();
+      lag += (Vec3(p.positions[0].x(), 0, p.positions[0].z()) - (c.path[k] - c.path[0])).norm();
+      still += (c.path[k] - c.path[0]).norm();  // a character that never leaves the start
+      // Over each last second: the character's displacement against the recording's.
+      roots.push_back(Vec3(p.positions[0].x(), 0, p.positions[0].z()));
+      if (k >= 60) {
+        const Vec3 path_step = c.path[k] - c.path[k - 60];
+        step_error += ((roots[k] - roots[k - 60]) - path_step).norm();
+        step_still += path_step.norm();
+      }
     }
     EXPECT_EQ(c.num_frames(), std::string(name) == "simulation_walk.bin" ? 9147 : 6264);
     // Blending can push a toe a little into the floor, never a fall through it.
     EXPECT_GT(lowest, -0.1f) << name;
     RecordProperty(std::string(name) + "_lowest_joint_m", std::to_string(lowest));
     RecordProperty(std::string(name) + "_mean_distance_to_path_m", std::to_string(lag / c.num_frames()));
+    RecordProperty(std::string(name) + "_still_mean_distance_to_path_m", std::to_string(still / c.num_frames()));
+    RecordProperty(std::string(name) + "_mean_1s_displacement_error_m", std::to_string(step_error / (c.num_frames() - 60)));
+    RecordProperty(std::string(name) + "_still_1s_displacement_error_m", std::to_string(step_still / (c.num_frames() - 60)));
+    std::printf("%s: mean distance to the recorded path %.3f m (standing still: %.3f m); over 1 s windows %.3f m "
+                "(standing still: %.3f m)\n",
+                name, lag / c.num_frames(), still / c.num_frames(), step_error / (c.num_frames() - 60),
+                step_still / (c.num_frames() - 60));
+    // Measured 3.71 m (walk) and 3.16 m (run): open-loop drift over minutes of
+    // steering on a two-minute source (little strafing), about what a
+    // character that stands still scores (3.71, 2.92). So the distance has a
+    // bound 20% over the worst measured, and the tracking of the steering is
+    // checked second by second: each second's displacement is closer to the
+    // recording's than standing still is (measured 0.78 and 0.95 of it).
+    EXPECT_LT(lag / c.num_frames(), 4.5) << name;
+    EXPECT_LT(step_error, step_still) << name;
   }
 }
 

@@ -7,18 +7,19 @@
 
 #include <unistd.h>
 
-#include "augment/recorded_control.h"
+#include "control/recorded_control.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "tests/error_of.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
 
 using test_fixture::error_of;
 
-const std::string kWalk = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/simulation_walk.bin";
-const std::string kRun = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/simulation_run.bin";
+const std::string kWalk = test_fixture::recording("simulation_walk.bin");
+const std::string kRun = test_fixture::recording("simulation_run.bin");
 
 // Scratch files live in one folder per process, removed when the suite exits.
 struct ScratchDir {

@@ -5,7 +5,7 @@
 #include <unistd.h>
 
 #include "augment/synthesis.h"
-#include "augment/control_generator.h"
+#include "control/control_generator.h"
 #include "eval/foot_skating.h"
 #include "motion/database_builder.h"
 #include "motion/error.h"
@@ -13,21 +13,13 @@
 #include "motion/synth/synth_capture.h"
 #include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
 
 const MotionDatabase& small_source() {
-  static const MotionDatabase db = [] {
-    SynthOptions o;
-    o.seed = 21;
-    o.minutes = 1.5;
-    o.standing_take_s = 8.0;
-    ImportOptions opt;
-    opt.mirror = true;
-    opt.threads = 2;
-    return capture_database(generate_capture(o), opt);
-  }();
+  static const MotionDatabase db = test_fixture::procedural_database(1.5, 8.0, test_fixture::Mirror::kYes, 21, 2);
   return db;
 }
 
@@ -80,11 +72,8 @@ TEST(Augment, SizesRangesAndLabels) {
 // Measured on the quick preset's source (the 8-minute capture, mirrored); on a
 // 1.5-minute source the matches are poorer and the ratio is ~3.3.
 TEST(Augment, FootSkatingStaysWithinTwiceTheSource) {
-  SynthOptions so;  // the defaults: 8 minutes, seed 1, as configs/quick.yaml
-  ImportOptions io;
-  io.mirror = true;
-  io.threads = 2;
-  const MotionDatabase src = capture_database(generate_capture(so), io);
+  // The SynthOptions defaults: 8 minutes, standing take 12 s, seed 1, as configs/quick.yaml.
+  const MotionDatabase src = test_fixture::procedural_database(8.0, 12.0, test_fixture::Mirror::kYes, 1, 2);
   AugmentOptions o;
   o.size_multiplier = 1.0;
   o.include_original = false;
@@ -105,6 +94,12 @@ TEST(Augment, SameBytesForAnyThreadCount) {
   const auto a = serialize_tadb(augment_database(src, small_options(1)).database);
   const auto b = serialize_tadb(augment_database(src, small_options(2)).database);
   EXPECT_EQ(a, b);
+  // Golden bytes (across versions, not only across thread counts): the .tadb
+  // of this augment by FNV-1a 64. A change to synthesis, motion matching, the
+  // controls or the format changes it; when intended, run
+  //   build/bin/test_augment --gtest_filter=Augment.SameBytesForAnyThreadCount
+  // and copy the value the failure prints (the first) here.
+  EXPECT_EQ(test_fixture::fnv1a64_hex(a), "1b3802e083d26cc1");
   AugmentOptions other = small_options(2);
   other.seed = 5;
   EXPECT_NE(a, serialize_tadb(augment_database(src, other).database));

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include "tests/fixtures.h"
+
 namespace {
 
 struct CliRun {
@@ -17,9 +19,16 @@ struct CliRun {
   std::string output;
 };
 
+// The binary under test: TRAJAUG_BINARY, or the environment variable
+// TRAJAUG_TEST_BINARY when set (to run this suite against another build).
+std::string binary() {
+  const char* env = std::getenv("TRAJAUG_TEST_BINARY");
+  return env && *env ? std::string(env) : std::string(TRAJAUG_BINARY);
+}
+
 // Runs the trajaug binary with a shell command line, capturing stdout+stderr.
 CliRun run(const std::string& args) {
-  const std::string cmd = std::string(TRAJAUG_BINARY) + " " + args + " 2>&1";
+  const std::string cmd = binary() + " " + args + " 2>&1";
   CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -49,7 +58,11 @@ TEST(Cli, VersionAndHelp) {
   }
 }
 
-TEST(Cli, NoSubcommandIsAUsageError) { EXPECT_NE(run("").code, 0); }
+// Exit codes: 0 success, 2 a usage error (CLI11), 1 bad input (trajaug::Error),
+// 3 an internal error; a crash is a signal, which the shell run() goes through
+// reports as 128 + the signal (134 for an abort). The tests assert the exact
+// code, so a crash never passes for a refusal.
+TEST(Cli, NoSubcommandIsAUsageError) { EXPECT_EQ(run("").code, 2); }
 
 TEST(Cli, UnknownConfigKeyNamesKeyAndFile) {
   const std::string dir = temp_dir("cfg");
@@ -83,13 +96,13 @@ std::string read_all(const std::string& path) {
 // The procedural capture, imported mirrored: the end-to-end command line.
 TEST(CliPipeline, SynthImportInfoShowsTheForwardBias) {
   const std::string dir = temp_dir("pipeline");
-  const CliRun s = run("synth-capture --out " + dir + "/cap --seed 2 --minutes 2");
+  const CliRun s = run("--threads 3 synth-capture --out " + dir + "/cap --seed 2 --minutes 2");
   ASSERT_EQ(s.code, 0) << s.output;
   for (const char* take : {"walk1_subject5", "run1_subject5", "pushAndStumble1_subject5"}) {
     EXPECT_TRUE(std::filesystem::exists(dir + "/cap/" + take + ".bvh")) << take;
     EXPECT_TRUE(std::filesystem::exists(dir + "/cap/" + take + ".contacts.csv")) << take;
   }
-  const CliRun i = run("import " + dir + "/cap --profile lafan1 --mirror --out " + dir + "/s.tadb");
+  const CliRun i = run("--threads 3 import " + dir + "/cap --profile lafan1 --mirror --out " + dir + "/s.tadb");
   ASSERT_EQ(i.code, 0) << i.output;
   const CliRun info = run("info " + dir + "/s.tadb");
   ASSERT_EQ(info.code, 0) << info.output;
@@ -102,7 +115,8 @@ TEST(CliPipeline, SynthImportInfoShowsTheForwardBias) {
   EXPECT_GT(pct, 80.0) << row;
   EXPECT_LT(pct, 90.0) << row;
 
-  // Same seed, same bytes.
+  // Same seed, same bytes, on 3 threads and on 1 (explicit counts: the default,
+  // all cores, is 1 on a one-core machine).
   const CliRun s2 = run("--threads 1 synth-capture --out " + dir + "/cap2 --seed 2 --minutes 2");
   ASSERT_EQ(s2.code, 0);
   EXPECT_EQ(read_all(dir + "/cap/walk1_subject5.bvh"), read_all(dir + "/cap2/walk1_subject5.bvh"));
@@ -278,12 +292,12 @@ TEST(CliPipeline, ControlsAndAugmentWithTheTinyPreset) {
   EXPECT_EQ(read_all(dir + "/controls.csv"), read_all(dir + "/fig.csv"));
   ASSERT_EQ(run("--config " + cfg + " synth-capture --out " + dir + "/cap").code, 0);
   ASSERT_EQ(run("--config " + cfg + " import " + dir + "/cap --profile lafan1 --out " + dir + "/src.tadb").code, 0);
-  const CliRun a = run("--config " + cfg + " augment --source " + dir + "/src.tadb --out " + dir + "/aug.tadb");
+  const CliRun a = run("--threads 3 --config " + cfg + " augment --source " + dir + "/src.tadb --out " + dir + "/aug.tadb");
   ASSERT_EQ(a.code, 0) << a.output;
   EXPECT_NE(a.output.find("source:"), std::string::npos);
   EXPECT_NE(a.output.find("augmented:"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(dir + "/aug.tadb.controls.csv"));
-  // Deterministic whatever the thread count.
+  // Deterministic whatever the thread count (3 above, 1 here: explicit counts).
   ASSERT_EQ(run("--threads 1 --config " + cfg + " augment --source " + dir + "/src.tadb --out " + dir + "/aug1.tadb").code, 0);
   EXPECT_EQ(read_all(dir + "/aug.tadb"), read_all(dir + "/aug1.tadb"));
 }
@@ -401,7 +415,8 @@ namespace {
 // that import with the lafan1 profile; its options need --from-lmm.
 TEST(CliPipeline, SynthCaptureFromTheReferenceNets) {
   const std::string dir = temp_dir("lmmcap");
-  const std::string nets = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm";
+  TRAJAUG_SKIP_WITHOUT_SHARED(trajaug::test_fixture::kReferenceNets);
+  const std::string nets = trajaug::test_fixture::reference_nets();
   const CliRun c = run("synth-capture --from-lmm " + nets + " --out " + dir + "/cap --minutes 0.3 --takes 1 --seed 3");
   ASSERT_EQ(c.code, 0) << c.output;
   EXPECT_TRUE(std::filesystem::exists(dir + "/cap/lmm_loco01_subject5.bvh")) << c.output;
@@ -409,7 +424,7 @@ TEST(CliPipeline, SynthCaptureFromTheReferenceNets) {
   const CliRun i = run("import " + dir + "/cap --profile lafan1 --out " + dir + "/src.tadb");
   ASSERT_EQ(i.code, 0) << i.output;
   const CliRun bias = run("synth-capture --out " + dir + "/p --direction-bias 0.5");
-  EXPECT_NE(bias.code, 0);
+  EXPECT_EQ(bias.code, 2) << bias.output;  // a usage error: the option needs --from-lmm
   EXPECT_NE(bias.output.find("--from-lmm"), std::string::npos) << bias.output;
   const CliRun missing = run("synth-capture --from-lmm " + dir + "/nowhere --out " + dir + "/q");
   EXPECT_EQ(missing.code, 2) << missing.output;  // a usage error: the folder does not exist
@@ -484,8 +499,9 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
   EXPECT_NE(md.find("| TrajAug |"), std::string::npos);
   EXPECT_EQ(md.find("—"), std::string::npos) << md;  // no empty cell
   // The figure script draws from the folder (where matplotlib is installed, as
-  // scripts/setup.sh does).
-  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") == 0) {
+  // scripts/setup.sh does; without it the test ends as skipped, below).
+  const bool have_matplotlib = std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") == 0;
+  if (have_matplotlib) {
     const std::string cmd = "/usr/bin/python3 " + std::string(TRAJAUG_SOURCE_DIR) + "/scripts/plot_reproduce.py " + dir +
                             "/out > " + dir + "/figures.log 2>&1";
     EXPECT_EQ(std::system(cmd.c_str()), 0) << read_all(dir + "/figures.log");
@@ -513,9 +529,98 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
   EXPECT_NE(changed.output.find("lmm_original_seed1 is current"), std::string::npos) << changed.output;
   EXPECT_EQ(changed.output.find("trajaug done in"), std::string::npos) << changed.output;
   EXPECT_EQ(run("--config " + cfg + " reproduce --out " + dir + "/out --seeds 1,x").code, 1);
+  if (!have_matplotlib) {
+    GTEST_SKIP() << "the chain passed, but its figures were not checked: /usr/bin/python3 cannot import matplotlib "
+                    "(scripts/setup.sh installs it)";
+  }
 #else
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("no LibTorch"), std::string::npos) << r.output;
+#endif
+}
+
+// reproduce's cache keys (eval/reproduce.h): each external input of a key
+// reruns the stages that depend on it, and nothing else. A small chain: the
+// source from a BVH folder with a profile file, LMM only (a few iterations of
+// narrow nets), one test set. In turn:
+//  - the same BVH content in another folder (keys hash content, not paths):
+//    every stage current;
+//  - another thread count (2, then 1 before): the three LMM trainings rerun
+//    (training bytes depend on LibTorch's thread count), the data stages
+//    (import, Manual, TrajAug: thread-independent bytes) are current;
+//  - the profile file's content: the source stage reruns, and with it every
+//    stage downstream (their keys chain the source's);
+//  - one source BVH's content: the same.
+TEST(CliPipeline, ReproduceCacheKeysRerunTheStagesOfTheChangedInput) {
+#ifndef TRAJAUG_HAVE_TORCH
+  GTEST_SKIP() << "reproduce needs LibTorch";
+#else
+  const std::string dir = temp_dir("reproduce_keys");
+  const std::string cfg = dir + "/keys.yaml";
+  // Manual from a 4 s gamepad log (walk forward, then right).
+  std::string pad = "frame,stick_x,stick_z,gait,facing_x,facing_z\n";
+  for (int f = 0; f < 240; ++f) pad += std::to_string(f) + (f < 120 ? ",0,1,walk,0,1\n" : ",1,0,walk,1,0\n");
+  std::ofstream(dir + "/pad.csv") << pad;
+  std::ofstream(cfg) << "synth: {seed: 4, minutes: 0.4, standing_take_s: 4.0}\n"
+                        "import: {fps: 60, mirror: false}\n"
+                        "augment: {seed: 1, size_multiplier: 0.3, segment_frames: 1200}\n"
+                        "lmm:\n  preset: holden\n  width: 32\n"
+                        "  iterations: {decompressor: 10, stepper: 10, projector: 10}\n"
+                        "  log_every: 5\n  checkpoint_every: 100\n"
+                        "reproduce:\n  seeds: [1]\n  controllers: [lmm]\n  test_sets: [walk]\n  coverage_samples: 300\n"
+                        "  gamepad_logs: [pad.csv]\n  manual_mirror: false\n";
+  ASSERT_EQ(run("--config " + cfg + " synth-capture --out " + dir + "/src").code, 0);
+  const std::string profile = dir + "/profile.yaml";
+  std::ofstream(profile) << read_all(std::string(TRAJAUG_SOURCE_DIR) + "/configs/profiles/lafan1.yaml");
+  auto reproduce = [&](const std::string& source, int threads) {
+    return run("--threads " + std::to_string(threads) + " --config " + cfg + " reproduce --source-bvh " + source +
+               " --profile " + profile + " --out " + dir + "/out --no-figures");
+  };
+  const std::vector<std::string> data = {"original", "manual", "trajaug"};
+  const std::vector<std::string> training = {"lmm_original_seed1", "lmm_manual_seed1", "lmm_trajaug_seed1"};
+  // Each stage of `stages` was redone (`redone`) or found current (not), per the log.
+  auto expect_stages = [](const CliRun& r, const std::vector<std::string>& stages, bool redone, const char* change) {
+    for (const std::string& s : stages) {
+      const bool done = r.output.find("reproduce: " + s + " done in ") != std::string::npos;
+      const bool current = r.output.find("reproduce: " + s + " is current") != std::string::npos;
+      EXPECT_EQ(done, redone) << change << ": stage " << s << "\n" << r.output;
+      EXPECT_EQ(current, !redone) << change << ": stage " << s << "\n" << r.output;
+    }
+  };
+  const CliRun first = reproduce(dir + "/src", 1);
+  ASSERT_EQ(first.code, 0) << first.output;
+  expect_stages(first, data, true, "first run");
+  expect_stages(first, training, true, "first run");
+
+  std::filesystem::copy(dir + "/src", dir + "/moved");
+  const CliRun moved = reproduce(dir + "/moved", 1);
+  ASSERT_EQ(moved.code, 0) << moved.output;
+  expect_stages(moved, data, false, "the same BVH content in another folder");
+  expect_stages(moved, training, false, "the same BVH content in another folder");
+
+  const CliRun threads = reproduce(dir + "/moved", 2);
+  ASSERT_EQ(threads.code, 0) << threads.output;
+  expect_stages(threads, data, false, "another thread count");
+  expect_stages(threads, training, true, "another thread count");
+
+  std::ofstream(profile, std::ios::app) << "# a changed profile file\n";
+  const CliRun changed_profile = reproduce(dir + "/moved", 2);
+  ASSERT_EQ(changed_profile.code, 0) << changed_profile.output;
+  expect_stages(changed_profile, data, true, "the profile file's content");
+  expect_stages(changed_profile, training, true, "the profile file's content");
+
+  // One root position of the last frame of one take, moved by 1 cm.
+  const std::string take = dir + "/moved/walk1_subject5.bvh";
+  std::string text = read_all(take);
+  const size_t last = text.rfind('\n', text.size() - 2) + 1;
+  const size_t end = text.find(' ', last);
+  text.replace(last, end - last, std::to_string(std::stod(text.substr(last, end - last)) + 1.0));
+  std::ofstream(take, std::ios::binary | std::ios::trunc) << text;
+  const CliRun changed_bvh = reproduce(dir + "/moved", 2);
+  ASSERT_EQ(changed_bvh.code, 0) << changed_bvh.output;
+  expect_stages(changed_bvh, data, true, "a source BVH's content");
+  expect_stages(changed_bvh, training, true, "a source BVH's content");
+  std::filesystem::remove_all(dir);
 #endif
 }
 
@@ -567,7 +672,8 @@ TEST(CliPipeline, EvalOfAUserTestSet) {
 // `info` prints the foot-skating thresholds it scores with: calibrated for the
 // cmu profile (with the floor), the profile's own with --contact-thresholds profile.
 TEST(CliPipeline, InfoPrintsTheContactThresholds) {
-  const std::string bvh = std::string(TRAJAUG_SHARED_DIR) + "/reference/xia-bvh/neutral_01_000.bvh";
+  TRAJAUG_SKIP_WITHOUT_SHARED(trajaug::test_fixture::kXiaCaptures);
+  const std::string bvh = trajaug::test_fixture::xia_bvh("neutral_01_000.bvh");
   const CliRun c = run("info " + bvh + " --profile cmu");
   ASSERT_EQ(c.code, 0) << c.output;
   EXPECT_NE(c.output.find("contact thresholds calibrated from the source"), std::string::npos) << c.output;
@@ -575,7 +681,7 @@ TEST(CliPipeline, InfoPrintsTheContactThresholds) {
   const CliRun p = run("info " + bvh + " --profile cmu --contact-thresholds profile");
   ASSERT_EQ(p.code, 0) << p.output;
   EXPECT_NE(p.output.find("contact thresholds from profile 'cmu' (height_m)"), std::string::npos) << p.output;
-  EXPECT_NE(run("info " + bvh + " --contact-thresholds guess").code, 0);
+  EXPECT_EQ(run("info " + bvh + " --contact-thresholds guess").code, 2);  // not one of profile, calibrate
 }
 
 }  // namespace
@@ -592,7 +698,7 @@ struct SplitRun {
 // Runs the binary with stdout and stderr captured apart.
 SplitRun run_split(const std::string& args, const std::string& dir) {
   const std::string out = dir + "/stdout.txt", err = dir + "/stderr.txt";
-  const std::string cmd = std::string(TRAJAUG_BINARY) + " " + args + " >" + out + " 2>" + err;
+  const std::string cmd = binary() + " " + args + " >" + out + " 2>" + err;
   const int status = std::system(cmd.c_str());
   SplitRun r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

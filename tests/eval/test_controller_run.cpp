@@ -13,6 +13,7 @@
 #include "motion/synth/synth_capture.h"
 #include "motion/yaml_config.h"
 #include "tests/eval/toe_fixture.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
@@ -103,10 +104,7 @@ TEST(ControllerRun, RefusesADivergingControllerOrAnotherRate) {
 }
 
 TEST(ControllerRun, StartPoseAndBvhOfARun) {
-  SynthOptions so;
-  so.minutes = 0.3;
-  ImportOptions io;
-  const MotionDatabase db = capture_database(generate_capture(so), io);
+  const MotionDatabase db = test_fixture::procedural_database(0.3, 12.0);
   const Pose start = evaluation_start_pose(db);
   EXPECT_EQ(start.num_bones(), db.num_bones);
   EXPECT_TRUE(start.positions[0].isZero());
@@ -175,6 +173,48 @@ TEST(Table1, MeanAndStdOverSeedsInEveryFormat) {
   t.runs[3] = scored("TrajAug", "mann", "walk", 2, 0.008, 0.0);
   t.runs[3].score.responsiveness.completed = 0;
   EXPECT_FALSE(t.complete());
+}
+
+// The "Distance travelled" and "Datasets" tables of table1.md, and the
+// dataset info of table1.json, carry their numbers: the mean travelled
+// distance over seeds against the nominal path, and each dataset's frames,
+// coverage std (raw and max-normalised) and foot skating.
+TEST(Table1, DistanceAndDatasetTablesCarryTheirNumbers) {
+  Table1 t;
+  t.seeds = {1, 2};
+  t.datasets = {"Original", "TrajAug"};
+  t.controllers = {"mann", "lmm"};
+  t.test_sets = {"walk", "run"};
+  auto run = [](const std::string& d, const std::string& c, const std::string& s, uint64_t seed, double travelled,
+                double nominal) {
+    Table1Run r = scored(d, c, s, seed, 0.01, 0.5);
+    r.score.travelled_m = travelled;
+    r.score.follow.nominal_m = nominal;
+    return r;
+  };
+  for (const char* d : {"Original", "TrajAug"}) {
+    for (const char* c : {"mann", "lmm"}) {
+      const double k = std::string(d) == "TrajAug" ? 2.0 : 1.0;
+      t.runs.push_back(run(d, c, "walk", 1, 10.0 * k, 40.0));
+      t.runs.push_back(run(d, c, "walk", 2, 14.0 * k, 40.0));
+      t.runs.push_back(run(d, c, "run", 1, std::string(c) == "lmm" ? 55.0 : 61.0, 90.0));
+      t.runs.push_back(run(d, c, "run", 2, std::string(c) == "lmm" ? 57.0 : 61.0, 90.0));
+    }
+  }
+  t.dataset_info = {{"Original", 7200, 0.1234, 0.5678, 0.00413}, {"TrajAug", 21600, 0.2345, 0.6789, 0.00722}};
+  const std::string md = table1_markdown(t);
+  const std::string distance = md.substr(md.find("## Distance travelled"));
+  EXPECT_NE(distance.find("| mann | Original | 12 of 40 | 61 of 90 |\n"), std::string::npos) << distance;
+  EXPECT_NE(distance.find("| mann | TrajAug | 24 of 40 | 61 of 90 |\n"), std::string::npos) << distance;
+  EXPECT_NE(distance.find("| lmm | Original | 12 of 40 | 56 of 90 |\n"), std::string::npos) << distance;
+  const std::string datasets = md.substr(md.find("## Datasets"));
+  EXPECT_NE(datasets.find("| Original | 7200 | 0.123 | 0.568 | 0.0041 |\n"), std::string::npos) << datasets;
+  EXPECT_NE(datasets.find("| TrajAug | 21600 | 0.234 | 0.679 | 0.0072 |\n"), std::string::npos) << datasets;
+  const std::string json = table1_json(t);
+  EXPECT_NE(json.find("{\"name\": \"TrajAug\", \"frames\": 21600, \"coverage_std\": 0.2345"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"foot_skating_m_per_frame_30hz\": 0.00722}"), std::string::npos) << json;
+  // The CSV's nominal and mean travelled columns (14th and 15th).
+  EXPECT_NE(table1_csv(t).find("TrajAug,mann,walk,2,0,0.01,0,0.5,0,4,1,2,0,40,24,"), std::string::npos) << table1_csv(t);
 }
 
 TEST(ReproduceSettings, ValidatesAndResolvesPathsAgainstTheConfig) {

@@ -7,7 +7,7 @@
 
 #include <unistd.h>
 
-#include "augment/recorded_control.h"
+#include "control/recorded_control.h"
 #include "eval/coverage.h"
 #include "motion/database_builder.h"
 #include "motion/error.h"
@@ -15,13 +15,13 @@
 #include "motion/skeleton_profile.h"
 #include "motion/synth/synth_capture.h"
 #include "tests/error_of.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
 
 using test_fixture::error_of;
 
-constexpr double kDegToRad = 0.017453292519943295;
 
 std::string temp_dir(const std::string& name) {
   const auto d = std::filesystem::temp_directory_path() / ("trajaug_coverage_" + name + "_" + std::to_string(::getpid()));
@@ -174,7 +174,7 @@ TEST(Coverage, ProceduralCaptureIsForwardBiased) {
 TEST(Coverage, RecordedHumanControlCoversMoreThanTheCapture) {
   // The person steering Holden's demo (walk recording): its root path and
   // facing as one range. They strafed and walked backwards a third of the time.
-  const std::string file = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/simulation_walk.bin";
+  const std::string file = test_fixture::recording("simulation_walk.bin");
   const RecordedSimulation sim = read_recorded_simulation(file);
   const ControlTrajectory control = recorded_to_control(sim);
   ClipRange range;

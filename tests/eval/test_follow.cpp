@@ -6,12 +6,13 @@
 
 #include <cmath>
 
-#include "augment/character_sim.h"
+#include "control/character_sim.h"
 #include "eval/controller_run.h"
 #include "eval/table1.h"
 #include "motion/error.h"
 #include "motion/synth/synth_capture.h"
 #include "tests/eval/toe_fixture.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
@@ -177,10 +178,7 @@ TEST(Follow, RefusesAReferenceOfAnotherSizeAndWritesJson) {
 }
 
 TEST(Follow, TheEnvelopeOfADatabaseHoldsItsOwnFrames) {
-  SynthOptions so;
-  so.minutes = 0.5;
-  so.standing_take_s = 4.0;  // the rest walks and runs
-  const MotionDatabase db = capture_database(generate_capture(so), ImportOptions{});
+  const MotionDatabase db = test_fixture::procedural_database(0.5, 4.0);  // a 4 s standing take; the rest walks and runs
   const MotionEnvelope e = MotionEnvelope::of(db);
   ASSERT_EQ(static_cast<int>(e.lo.size()), db.num_bones);
   EXPECT_TRUE(e.lo[0].isZero() && e.hi[0].isZero());

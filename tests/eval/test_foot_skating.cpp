@@ -5,8 +5,10 @@
 #include "eval/foot_skating.h"
 #include "motion/database_builder.h"
 #include "motion/error.h"
+#include "motion/skeleton_profile.h"
 #include "motion/synth/synth_capture.h"
 #include "tests/eval/toe_fixture.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
@@ -61,10 +63,7 @@ TEST(FootSkating, RefusesMismatchedInput) {
 
 // The procedural capture plants its feet: low skating, far below a sliding foot.
 TEST(FootSkating, ProceduralCaptureSkatesLittle) {
-  SynthOptions o;
-  o.minutes = 0.5;
-  o.standing_take_s = 6.0;
-  const SynthCapture cap = generate_capture(o);
+  const SynthCapture cap = test_fixture::procedural_capture(0.5, 6.0);
   const MotionDatabase db =
       build_clip_database(cap.skeleton, SkeletonProfile::load("lafan1"), cap.takes[0].clip, ImportOptions{}, {});
   const FootSkating fs = foot_skating(db);
@@ -86,9 +85,10 @@ namespace {
 // counted as contacts) to the level of real capture, and stays well above a
 // planted-only score.
 TEST(FootSkating, XiaCalibratedThresholdsSkateLikeRealCapture) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   std::vector<std::string> paths;
   for (const char* stem : {"angry_13_000", "neutral_01_000", "old_13_000"}) {
-    paths.push_back(std::string(TRAJAUG_SHARED_DIR) + "/reference/xia-bvh/" + stem + ".bvh");
+    paths.push_back(test_fixture::xia_bvh(std::string(stem) + ".bvh"));
   }
   ImportOptions o;
   o.fps = 60.0f;
@@ -106,12 +106,42 @@ TEST(FootSkating, XiaCalibratedThresholdsSkateLikeRealCapture) {
   EXPECT_GT(calibrated, 0.002);  // real capture still slides at heel strike and toe off
 }
 
+// Eq. (5) with the lafan1 profile's own per-joint thresholds
+// (configs/profiles/lafan1.yaml: toes 2.2 cm, heels 8.7 cm), on the LaFAN1
+// skeleton: each contact joint counts below its own threshold. The toes and
+// heels sit at heights between the two thresholds and beyond them, each
+// sliding at its own speed, so a score that used one threshold for every
+// joint, or counted a joint at another's threshold, comes out different.
+TEST(FootSkating, EachContactJointCountsBelowItsOwnProfileThreshold) {
+  Skeleton s = lafan1_skeleton();
+  SkeletonProfile::load(std::string(TRAJAUG_SOURCE_DIR) + "/configs/profiles/lafan1.yaml").apply(s);
+  ASSERT_EQ(contact_thresholds_text(s), "LeftToe 2.2 cm, RightToe 2.2 cm, LeftFoot 8.7 cm, RightFoot 8.7 cm");
+  const int lt = s.find("LeftToe"), rt = s.find("RightToe"), lf = s.find("LeftFoot"), rf = s.find("RightFoot");
+  const int frames = 60, nb = s.num_bones();
+  const float fps = 60.0f;
+  // Height (m) and sliding speed (m/s) of each contact joint; every other joint high and still.
+  struct Joint {
+    int bone;
+    float height_m, speed_mps;
+  };
+  const Joint joints[] = {
+      {lt, 0.015f, 1.0f},   // under the toe threshold: counts
+      {rt, 0.050f, 2.0f},   // over the toe threshold, under the heel one: does not count
+      {lf, 0.050f, 0.25f},  // under the heel threshold (over the toe one): counts
+      {rf, 0.120f, 4.0f},   // over the heel threshold: does not count
+  };
+  std::vector<Vec3> wp(static_cast<size_t>(frames) * nb, Vec3(0.0f, 1.0f, 0.0f));
+  for (int f = 0; f < frames; ++f) {
+    for (const Joint& j : joints) wp[static_cast<size_t>(f) * nb + j.bone] = Vec3(j.speed_mps * f / fps, j.height_m, 0.0f);
+  }
+  const FootSkating fs = foot_skating(s, wp, frames, fps);
+  EXPECT_NEAR(fs.metres_per_second, 1.0 + 0.25, 1e-4);  // the left toe and the left heel
+  EXPECT_NEAR(fs.metres_per_frame_30hz, 1.25 / 30.0, 1e-5);
+}
+
 // lafan1 keeps the paper's thresholds exactly, whatever the source.
 TEST(FootSkating, Lafan1ImportKeepsThePapersThresholds) {
-  SynthOptions so;
-  so.minutes = 0.25;
-  so.standing_take_s = 3.0;
-  const MotionDatabase db = capture_database(generate_capture(so), ImportOptions{});
+  const MotionDatabase db = test_fixture::procedural_database(0.25, 3.0);
   ASSERT_EQ(db.skeleton.roles.contacts.size(), 4u);
   for (const ContactJoint& c : db.skeleton.roles.contacts) {
     EXPECT_EQ(c.height_threshold_m, c.detect ? 0.022f : 0.087f) << db.skeleton.names[c.joint];

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <deque>
 
-#include "augment/control_generator.h"
+#include "control/control_generator.h"
 #include "eval/responsiveness.h"
 #include "eval/test_sets.h"
 #include "motion/error.h"
@@ -11,7 +11,6 @@
 namespace trajaug {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // A root that travels at `speed` along the stick's heading as it was `delay`
 // frames earlier: a character that follows the stick with a known lag.

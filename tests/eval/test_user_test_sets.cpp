@@ -11,8 +11,8 @@
 
 #include <unistd.h>
 
-#include "augment/control_generator.h"
-#include "augment/recorded_control.h"
+#include "control/control_generator.h"
+#include "control/recorded_control.h"
 #include "eval/reproduce.h"
 #include "eval/test_sets.h"
 #include "motion/error.h"

@@ -3,7 +3,7 @@
 // below it with a 3 cm threshold, and its pose with the toe 2 cm above the
 // ground (in contact); a controller that stands still.
 
-#include "augment/controller.h"
+#include "control/controller.h"
 #include "motion/skeleton.h"
 
 namespace trajaug::test_fixture {

@@ -14,14 +14,13 @@
 #include "motion/skeleton_profile.h"
 #include "motion/synth/synth_capture.h"
 #include "motion/yaml_config.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
 
-const std::string kRef = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm";
-
 const LmmNets& nets() {
-  static const LmmNets n = load_lmm_nets(kRef);
+  static const LmmNets n = load_lmm_nets(test_fixture::reference_nets());
   return n;
 }
 
@@ -72,6 +71,7 @@ std::array<double, 3> direction_shares(const MotionDatabase& db) {
 }
 
 TEST(LmmCapture, TakesAreLafan1BvhAndImportWithTheLafan1Profile) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   const LmmCapture& cap = capture(1.0);
   ASSERT_EQ(cap.takes.size(), 2u);
   const std::string dir = temp_dir("layout");
@@ -100,6 +100,7 @@ TEST(LmmCapture, TakesAreLafan1BvhAndImportWithTheLafan1Profile) {
 }
 
 TEST(LmmCapture, MotionIsFiniteUprightAndTravelsWhatTheControlsAsk) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   for (double bias : {1.0, 0.0}) {
     const LmmCapture& cap = capture(bias);
     for (const LmmTake& t : cap.takes) {
@@ -134,6 +135,7 @@ TEST(LmmCapture, MotionIsFiniteUprightAndTravelsWhatTheControlsAsk) {
 }
 
 TEST(LmmCapture, DirectionBiasGivesStrafeAndBackwardFrames) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   const auto fwd = direction_shares(imported(capture(1.0), "fwd", false));
   const auto side = direction_shares(imported(capture(0.0), "side", false));
   RecordProperty("bias1_forward_sideways_backward",
@@ -181,6 +183,7 @@ double planted_toe_speed(const LmmCapture& cap) {
 }
 
 TEST(LmmCapture, FootLockHoldsThePlantedToes) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   LmmCaptureOptions o = short_options(0.7);
   o.minutes = 0.5;
   const LmmCapture raw = generate_lmm_capture(nets(), lafan1_skeleton(), o);
@@ -197,6 +200,7 @@ TEST(LmmCapture, FootLockHoldsThePlantedToes) {
 }
 
 TEST(LmmCapture, SameSeedSameBytesAnyThreadCount) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   LmmCaptureOptions a;
   a.seed = 9;
   a.minutes = 0.25;
@@ -271,6 +275,7 @@ TEST(LmmCapture, BadOptionsAreRefusedWithTheirName) {
   EXPECT_DOUBLE_EQ(y.direction_bias, 0.4);
 
   // A skeleton that is not the nets' LaFAN1 bone order.
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   Skeleton wrong = lafan1_skeleton();
   std::swap(wrong.names[1], wrong.names[5]);
   try {

@@ -2,26 +2,26 @@
 
 #include <cmath>
 
-#include "augment/recorded_control.h"
+#include "control/recorded_control.h"
 #include "models/lmm_controller.h"
 #include "motion/error.h"
 #include "motion/synth/synth_capture.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
-
-const std::string kRef = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm";
 
 // Simulation bone + the 22 LaFAN1 joints: the reference nets' bone order.
 Skeleton reference_skeleton() { return add_root_bone(lafan1_skeleton(), "Simulation"); }
 
 TEST(LmmController, ReferenceNetsSteeredByTheRecordingKeepTheSkeleton) {
-  const LmmNets nets = load_lmm_nets(kRef);
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
+  const LmmNets nets = load_lmm_nets(test_fixture::reference_nets());
   EXPECT_EQ(nets.bones, 23);
   EXPECT_EQ(nets.latent, 32);
   const Skeleton skel = reference_skeleton();
   LmmController lmm(nets, skel.parents, LmmOptions{});
-  const ControlTrajectory c = load_recorded_control(kRef + "/simulation_walk.bin");
+  const ControlTrajectory c = load_recorded_control(test_fixture::recording("simulation_walk.bin"));
   const int left_foot = skel.find("LeftFoot"), right_foot = skel.find("RightFoot");
   float worst_len = 0.0f, worst_foot = 0.0f;
   double foot_sum = 0.0;
@@ -71,7 +71,8 @@ TEST(LmmController, ReferenceNetsSteeredByTheRecordingKeepTheSkeleton) {
 
 TEST(LmmController, MissingOrMismatchedNetsAreRefused) {
   EXPECT_THROW(load_lmm_nets("/nonexistent"), Error);
-  LmmNets nets = load_lmm_nets(kRef);
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
+  LmmNets nets = load_lmm_nets(test_fixture::reference_nets());
   nets.feature_scale.pop_back();
   EXPECT_THROW(nets.validate(), Error);
 }

@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <unistd.h>
 
-#include "augment/features.h"
-#include "augment/recorded_control.h"
+#include "control/features.h"
+#include "control/recorded_control.h"
 #include "models/mann.h"
 #include "models/mann_controller.h"
 #include "models/mann_dataset.h"
@@ -15,11 +15,12 @@
 #include "motion/random.h"
 #include "motion/synth/synth_capture.h"
 #include "motion/yaml_config.h"
+#include "tests/fixtures.h"
+#include "tests/mann_fixture.h"
 
 namespace trajaug {
 namespace {
 
-const std::string kRef = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm";
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("trajaug_mannrt_" + std::to_string(::getpid()) + "_" + name)).string();
@@ -30,10 +31,7 @@ std::string temp_path(const std::string& name) {
 const MotionDatabase& phased() {
   static const MotionDatabase db = [] {
     Progress::set_enabled(false);
-    SynthOptions s;
-    s.minutes = 0.5;
-    s.standing_take_s = 4.0;
-    MotionDatabase d = capture_database(generate_capture(s), ImportOptions{});
+    MotionDatabase d = test_fixture::procedural_database(0.5, 4.0);
     PhaseData& p = d.phases;
     p.channels = 2;
     p.window_s = 2.0f;
@@ -70,33 +68,7 @@ MannNet random_net(const MannLayout& l, const MotionDatabase& db, int hidden) {
   n.skeleton_parents = db.skeleton.parents;
   n.contact_bones = db.contact_bones;
   for (int j = 0; j < db.num_bones; ++j) n.bone_lengths.push_back(j == 0 ? 0.0f : db.skeleton.offsets[j].norm());
-  Random r(3);
-  auto rnd = [&r](int rows, int cols, float scale) {
-    Eigen::MatrixXf m(rows, cols);
-    for (int i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(r.uniform(-scale, scale));
-    return m;
-  };
-  n.experts = 4;
-  n.gating_w0 = rnd(16, l.g_size(), 0.2f);
-  n.gating_b0 = rnd(16, 1, 0.2f);
-  n.gating_w1 = rnd(4, 16, 0.2f);
-  n.gating_b1 = rnd(4, 1, 0.2f);
-  const std::vector<int> sizes = {l.x_size(), hidden, hidden, l.y_size()};
-  n.weights.resize(3);
-  n.biases.resize(3);
-  for (int k = 0; k < 3; ++k) {
-    for (int e = 0; e < n.experts; ++e) {
-      n.weights[k].push_back(rnd(sizes[k + 1], sizes[k], 0.05f));
-      n.biases[k].push_back(rnd(sizes[k + 1], 1, 0.05f));
-    }
-  }
-  n.x_mean = Eigen::VectorXf::Zero(l.x_size());
-  n.x_std = Eigen::VectorXf::Ones(l.x_size());
-  n.g_mean = Eigen::VectorXf::Zero(l.g_size());
-  n.g_std = Eigen::VectorXf::Ones(l.g_size());
-  n.y_mean = Eigen::VectorXf::Zero(l.y_size());
-  n.y_std = Eigen::VectorXf::Constant(l.y_size(), 0.01f);
-  n.gait_amplitude.assign(static_cast<size_t>(MannLayout::kGaitClasses) * l.channels, 1.0f);
+  test_fixture::randomise_mann_weights(n, 4, 16, hidden, 0.2f, 0.05f, 3);
   return n;
 }
 
@@ -210,7 +182,7 @@ TEST(MannController, StaysFiniteAndBoundedUnderRecordedSteering) {
   const MannLayout l = layout_of(db);
   const MannNet n = random_net(l, db, 64);
   MannController mann(n, MannControllerOptions{});
-  const ControlTrajectory c = load_recorded_control(kRef + "/simulation_run.bin");
+  const ControlTrajectory c = load_recorded_control(test_fixture::recording("simulation_run.bin"));
   for (int k = 0; k < 900; ++k) {
     const Pose& p = mann.step(c.inputs[k]);
     ASSERT_EQ(p.num_bones(), db.num_bones);

@@ -7,11 +7,12 @@
 #include "models/nnet.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
 
-const std::string kRef = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/";
+const std::string kRef = test_fixture::reference_nets(true);
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("trajaug_nnet_" + std::to_string(::getpid()) + "_" + name)).string();
@@ -52,6 +53,7 @@ std::vector<double> naive_forward(const std::string& path, const std::vector<dou
 }
 
 TEST(Nnet, ReferenceNetsLoadWithTheDocumentedShapes) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   const FlatNet d = read_nnet(kRef + "decompressor.bin");
   EXPECT_EQ(d.inputs(), 59);
   EXPECT_EQ(d.outputs(), 338);
@@ -68,6 +70,7 @@ TEST(Nnet, ReferenceNetsLoadWithTheDocumentedShapes) {
 }
 
 TEST(Nnet, RuntimeMatchesADirectLoopOverTheFormat) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   for (const char* name : {"decompressor.bin", "stepper.bin", "projector.bin"}) {
     const FlatNet net = read_nnet(kRef + name);
     std::vector<double> input(net.inputs());
@@ -86,6 +89,7 @@ TEST(Nnet, RuntimeMatchesADirectLoopOverTheFormat) {
 }
 
 TEST(Nnet, WriteReadRoundTripIsExact) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   const FlatNet net = read_nnet(kRef + "stepper.bin");
   const std::string path = temp_path("stepper.bin");
   write_nnet(path, net);
@@ -94,6 +98,7 @@ TEST(Nnet, WriteReadRoundTripIsExact) {
 }
 
 TEST(Nnet, TruncatedOrInconsistentFilesAreRefused) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   const std::vector<uint8_t> bytes = read_binary_file(kRef + "decompressor.bin", 1 << 30);
   const std::string path = temp_path("bad.bin");
   for (size_t cut : {size_t{0}, size_t{3}, size_t{200}, bytes.size() / 2, bytes.size() - 1}) {

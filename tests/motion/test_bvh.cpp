@@ -22,6 +22,7 @@
 #include "motion/error.h"
 #include "motion/math.h"
 #include "motion/skeleton.h"
+#include "tests/fixtures.h"
 
 // ---------------------------------------------------------------------------
 // Allocation probe. The test binary replaces the global operator new/delete
@@ -688,9 +689,10 @@ struct XiaTake {
 };
 constexpr XiaTake kXia[] = {{"angry_13_000.bvh", 140}, {"neutral_01_000.bvh", 327}, {"old_13_000.bvh", 189}};
 
-std::string xia_path(const char* file) { return std::string(TRAJAUG_SHARED_DIR) + "/reference/xia-bvh/" + file; }
+std::string xia_path(const char* file) { return test_fixture::xia_bvh(file); }
 
 TEST(BvhXia, ParsesRealFiles) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   for (const XiaTake& t : kXia) {
     SCOPED_TRACE(t.file);
     const BvhFile b = read_bvh(xia_path(t.file));
@@ -711,6 +713,7 @@ TEST(BvhXia, ParsesRealFiles) {
 }
 
 TEST(BvhXia, WriteReadRoundTrip) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   for (const XiaTake& t : kXia) {
     SCOPED_TRACE(t.file);
     const BvhFile a = read_bvh(xia_path(t.file));

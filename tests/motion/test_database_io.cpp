@@ -31,13 +31,14 @@
 #include "motion/plausibility.h"
 #include "motion/skeleton_profile.h"
 #include "motion/tadb_io.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
 
 namespace fs = std::filesystem;
 
-const char* const kCapture = TRAJAUG_SHARED_DIR "/reference/xia-bvh/neutral_01_000.bvh";
+const std::string kCapture = test_fixture::xia_bvh("neutral_01_000.bvh");
 
 // A fresh directory per test, removed afterwards.
 class TempDir {
@@ -168,6 +169,7 @@ bool has_temporary(const TempDir& dir) {
 // ---------------------------------------------------------------- .tadb
 
 TEST(TadbIo, TestDatabaseIsRealAndMirrored) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = capture_db();
   ASSERT_EQ(db.ranges.size(), 2u);
   EXPECT_FALSE(db.ranges[0].mirrored);
@@ -178,6 +180,7 @@ TEST(TadbIo, TestDatabaseIsRealAndMirrored) {
 }
 
 TEST(TadbIo, SerializeRoundTripIsBitExact) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = capture_db();
   const std::vector<uint8_t> bytes = serialize_tadb(db);
   const MotionDatabase back = deserialize_tadb(bytes.data(), bytes.size(), "memory");
@@ -187,6 +190,7 @@ TEST(TadbIo, SerializeRoundTripIsBitExact) {
 }
 
 TEST(TadbIo, SaveLoadRoundTripLeavesNoTemporary) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const std::string path = dir.file("db.tadb");
   save_tadb(path, capture_db());
@@ -200,6 +204,7 @@ TEST(TadbIo, SaveLoadRoundTripLeavesNoTemporary) {
 }
 
 TEST(TadbIo, RefusesTruncatedFile) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const std::vector<uint8_t> bytes = serialize_tadb(capture_db());
   const std::string path = dir.file("cut.tadb");
@@ -216,11 +221,31 @@ TEST(TadbIo, RefusesEmptyFile) {
   TempDir dir;
   const std::string path = dir.file("empty.tadb");
   write_bytes(path, {});
-  expect_error([&] { load_tadb(path); }, {path, "truncated"});
+  expect_error([&] { load_tadb(path); }, {path, "truncated", "empty (0 bytes)", ".tadb header"});
   EXPECT_FALSE(is_tadb_file(path));
 }
 
+// The .tadb is the shared framing of motion/file_io.h (magic TADB): framing
+// its body with write_framed_file gives the same bytes, and the framed-file
+// reader reads back its body and version.
+TEST(TadbIo, IsTheSharedFramingByteForByte) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const std::vector<uint8_t> bytes = serialize_tadb(capture_db());
+  ASSERT_GT(bytes.size(), kFrameHeaderBytes + 4);
+  const std::vector<uint8_t> body(bytes.begin() + kFrameHeaderBytes, bytes.end() - 4);
+  const std::string framed = dir.file("framed.tadb");
+  write_framed_file(framed, "TADB", kTadbVersion, body);
+  EXPECT_EQ(read_bytes(framed), bytes);
+  const std::string saved = dir.file("saved.tadb");
+  save_tadb(saved, capture_db());
+  uint32_t version = 0;
+  EXPECT_EQ(read_framed_file(saved, "TADB", "trajaug database", 1, kTadbVersion, &version, int64_t{1} << 30), body);
+  EXPECT_EQ(version, kTadbVersion);
+}
+
 TEST(TadbIo, RefusesFlippedByte) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   std::vector<uint8_t> bytes = serialize_tadb(capture_db());
   const std::string path = dir.file("flip.tadb");
@@ -234,6 +259,7 @@ TEST(TadbIo, RefusesFlippedByte) {
 }
 
 TEST(TadbIo, RefusesOtherVersionBeforeCrc) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   std::vector<uint8_t> bytes = serialize_tadb(capture_db());
   const uint32_t other = kTadbVersion + 1;
@@ -244,6 +270,7 @@ TEST(TadbIo, RefusesOtherVersionBeforeCrc) {
 }
 
 TEST(TadbIo, RefusesBadMagic) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   std::vector<uint8_t> bytes = serialize_tadb(capture_db());
   bytes[0] = 'X';
@@ -272,6 +299,7 @@ std::vector<uint8_t> planted(const MotionDatabase& db, float sentinel, float val
 }
 
 TEST(TadbIo, RefusesNonFiniteValueWithValidCrc) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const std::string path = dir.file("nan.tadb");
   const float sentinel = 12345.678f;
@@ -287,6 +315,7 @@ TEST(TadbIo, RefusesNonFiniteValueWithValidCrc) {
 }
 
 TEST(TadbIo, FailedSaveLeavesNoFile) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   // The directory does not exist: the write fails and nothing appears.
   const std::string missing = dir.file("no_such_dir/db.tadb");
@@ -309,6 +338,7 @@ TEST(TadbIo, FailedSaveLeavesNoFile) {
 // ---------------------------------------------------------------- Holden database.bin
 
 TEST(HoldenIo, ExportLoadRoundTripIsBitExact) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const MotionDatabase& db = capture_db();
   const std::string path = dir.file("database.bin");
@@ -352,6 +382,7 @@ TEST(HoldenIo, ExportLoadRoundTripIsBitExact) {
 }
 
 TEST(HoldenIo, ContactsNeedAProfile) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const std::string path = dir.file("database.bin");
   save_holden_database(path, capture_db());
@@ -375,6 +406,7 @@ TEST(HoldenIo, ContactsNeedAProfile) {
 }
 
 TEST(HoldenIo, RefusesTruncatedFile) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const std::string good = dir.file("database.bin");
   save_holden_database(good, capture_db());
@@ -548,6 +580,7 @@ TEST(HoldenIo, RefusesBadContent) {
 // ---------------------------------------------------------------- BVH export
 
 TEST(DatabaseExport, CaptureSkeletonDropsSimulationBone) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = capture_db();
   const Skeleton s = capture_skeleton(db);
   ASSERT_EQ(s.num_bones(), db.num_bones - 1);
@@ -568,6 +601,7 @@ TEST(DatabaseExport, CaptureSkeletonDropsSimulationBone) {
 }
 
 TEST(DatabaseExport, RangeClipIsWorldSpace) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = capture_db();
   const Skeleton skel = capture_skeleton(db);
   const int nb = db.num_bones;
@@ -595,6 +629,7 @@ TEST(DatabaseExport, RangeClipIsWorldSpace) {
 }
 
 TEST(DatabaseExport, BvhReimportMatchesWorldPositions) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const MotionDatabase& db = capture_db();
   const std::string out = (dir.path() / "bvh" / "nested").string();  // created by the export
@@ -632,6 +667,7 @@ TEST(DatabaseExport, BvhReimportMatchesWorldPositions) {
 }
 
 TEST(DatabaseExport, SanitizesSourceNamesAndRefusesBadUnits) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   MotionDatabase db = capture_db();
   db.ranges[0].source = "../escape/me";
@@ -662,6 +698,7 @@ void rewrite_crc(std::vector<uint8_t>& bytes) {
 }
 
 TEST(TadbIo, RefusesOutOfRangeRolesAndNonFiniteSkeletonValuesWithValidCrc) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const MotionDatabase& db = capture_db();
   const size_t roles = roles_offset(db);
@@ -712,6 +749,7 @@ namespace trajaug {
 namespace {
 
 TEST(TadbIo, FeatureNormalisationRoundTripsAndVersion1StillLoads) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   MotionDatabase db = capture_db();
   db.features.blocks = {0, 4};
@@ -750,6 +788,7 @@ TEST(TadbIo, FeatureNormalisationRoundTripsAndVersion1StillLoads) {
 }
 
 TEST(TadbIo, PhasesRoundTripAndInconsistentPhasesAreRefused) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   MotionDatabase db = capture_db();
   PhaseData& p = db.phases;
@@ -790,6 +829,7 @@ namespace {
 
 // 3e38 is finite: without the bound it loads and turns into inf downstream.
 TEST(Plausibility, AbsurdPositionInATadbIsRefusedNamingFileFrameAndBone) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const std::string path = dir.file("huge.tadb");
   MotionDatabase db = capture_db();
@@ -802,6 +842,7 @@ TEST(Plausibility, AbsurdPositionInATadbIsRefusedNamingFileFrameAndBone) {
 }
 
 TEST(Plausibility, AbsurdVelocitiesInATadbAreRefused) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const std::string path = dir.file("fast.tadb");
   MotionDatabase db = capture_db();
@@ -815,6 +856,7 @@ TEST(Plausibility, AbsurdVelocitiesInATadbAreRefused) {
 }
 
 TEST(Plausibility, AbsurdFrameRateInATadbIsRefusedNamingTheFile) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
   const std::string path = dir.file("fps.tadb");
   MotionDatabase db = capture_db();
@@ -828,6 +870,7 @@ TEST(Plausibility, AbsurdFrameRateInATadbIsRefusedNamingTheFile) {
 }
 
 TEST(Plausibility, AbsurdSkeletonOffsetIsRefused) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   MotionDatabase db = capture_db();
   db.skeleton.offsets[3].y() = 3.0e38f;
   expect_error([&] { db.validate(); }, {"offset", "'" + db.skeleton.names[3] + "'", "plausible"});

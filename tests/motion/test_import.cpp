@@ -27,6 +27,7 @@
 #include "motion/tadb_io.h"
 #include "motion/yaml_config.h"
 #include "tests/error_of.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
@@ -41,7 +42,7 @@ struct XiaTake {
 constexpr XiaTake kXia[] = {{"angry_13_000", 140}, {"neutral_01_000", 327}, {"old_13_000", 189}};
 
 std::string xia_path(const std::string& stem) {
-  return std::string(TRAJAUG_SHARED_DIR) + "/reference/xia-bvh/" + stem + ".bvh";
+  return test_fixture::xia_bvh(stem + ".bvh");
 }
 
 std::vector<std::string> xia_paths() {
@@ -101,6 +102,7 @@ World world_of(const MotionDatabase& db, int frame) {
 // The Xia import.
 
 TEST(ImportXia, RangesAndFrameCounts) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = xia_database();
   EXPECT_EQ(db.profile, "cmu");
   EXPECT_EQ(db.fps, 60.0f);
@@ -126,6 +128,7 @@ TEST(ImportXia, RangesAndFrameCounts) {
 }
 
 TEST(ImportXia, SkeletonAndValidation) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = xia_database();
   EXPECT_NO_THROW(db.validate());
   ASSERT_EQ(db.num_bones, 32);
@@ -144,6 +147,7 @@ TEST(ImportXia, SkeletonAndValidation) {
 }
 
 TEST(ImportXia, SimulationBoneOnGroundAndUpright) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = xia_database();
   for (int f = 0; f < db.num_frames; ++f) {
     const size_t i = db.index(f, 0);
@@ -157,6 +161,7 @@ TEST(ImportXia, SimulationBoneOnGroundAndUpright) {
 // an original range equals source frame 2k at 120 Hz (up to the tiny rate
 // mismatch of the 6-decimal frame time, < 0.02 source frames here).
 TEST(ImportXia, WorldPoseMatchesSource) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = xia_database();
   const SkeletonProfile profile = SkeletonProfile::load("cmu");
   const BvhFile bvh = read_bvh(xia_path(kXia[0].stem));
@@ -178,6 +183,7 @@ TEST(ImportXia, WorldPoseMatchesSource) {
 // extrapolated linearly); world velocities from FK agree with differences of
 // world positions.
 TEST(ImportXia, VelocitiesMatchFiniteDifferences) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = xia_database();
   const float fps = db.fps;
   for (const ClipRange& r : db.ranges) {
@@ -218,6 +224,7 @@ TEST(ImportXia, VelocitiesMatchFiniteDifferences) {
 // A mirrored range is the original with world X negated and Left/Right
 // swapped, frame by frame, for every bone of the capture (bones >= 1).
 TEST(ImportXia, MirroredRangeIsReflection) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const MotionDatabase& db = xia_database();
   const std::vector<int>& mirror = db.skeleton.mirror;
   for (size_t t = 0; t < 3; ++t) {
@@ -238,6 +245,7 @@ TEST(ImportXia, MirroredRangeIsReflection) {
 }
 
 TEST(ImportXia, MirrorTwiceIsIdentity) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const SkeletonProfile profile = SkeletonProfile::load("cmu");
   const BvhFile bvh = read_bvh(xia_path(kXia[1].stem));
   Skeleton skel = bvh_skeleton(bvh, profile.units_to_m);
@@ -324,6 +332,7 @@ TEST(ImportLabels, InferGaitAtThresholds) {
 // Spans are in seconds of the source take: at 60 Hz, [0.5 s, 1.0 s) is frames
 // [30, 60) of both the original and the mirrored range; '-' keeps the inferred label.
 TEST(ImportLabels, LabelFileOverridesSpans) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const std::string csv = temp_path("labels.csv");
   write_text(csv,
              "take,start_s,end_s,gait,direction\n"
@@ -359,6 +368,7 @@ TEST(ImportLabels, LabelFileOverridesSpans) {
 }
 
 TEST(ImportLabels, MalformedLabelFileNamesFileAndLine) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const std::string csv = temp_path("bad_labels.csv");
   const std::string header = "take,start_s,end_s,gait,direction\n";
   const std::string good = "neutral_01_000,0.5,1.0,run,forward\n";
@@ -522,6 +532,7 @@ TEST(Profile, UnknownKeyInFileNamesKeyAndFile) {
 }
 
 TEST(Profile, MissingJointNamesProfileAndJoint) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const SkeletonProfile lafan = SkeletonProfile::load("lafan1");
   Skeleton s = bvh_skeleton(read_bvh(xia_path(kXia[0].stem)), 0.01f);
   const std::string msg = error_of([&] { lafan.apply(s); });
@@ -536,6 +547,7 @@ namespace trajaug {
 namespace {
 
 TEST(ImportLabels, IdleSpansKeepNoDirection) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   const std::string csv = temp_path("idle_labels.csv");
   write_text(csv, "take,start_s,end_s,gait,direction\nneutral_01_000,0.5,1.0,idle,sideways\n");
   ImportOptions opt = xia_options();
@@ -555,6 +567,7 @@ namespace trajaug {
 namespace {
 
 TEST(Skeleton, AddAndDropRootBoneAreInverses) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   Skeleton cap = bvh_skeleton(read_bvh(xia_path("neutral_01_000")), 0.056444f);
   SkeletonProfile::load("cmu").apply(cap);
   const Skeleton db = add_root_bone(cap, "Simulation");
@@ -759,6 +772,7 @@ TEST(ContactThresholds, ProfileKeysAreChecked) {
 // above the planted feet, far below the old hand-set 3.5 / 10 cm, and are the
 // same for left and right (the import is mirrored and pooled).
 TEST(ContactThresholds, XiaThresholdsFitThePlantedFeet) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   MotionDatabase db = xia_database();
   const ContactThresholdReport r = calibrate_contact_thresholds(db, SkeletonProfile::load("cmu"));
   RecordProperty("summary", r.summary());

@@ -11,6 +11,8 @@
 #include "motion/file_io.h"
 #include "motion/synth/footsteps.h"
 #include "motion/synth/synth_capture.h"
+#include "motion/tadb_io.h"
+#include "tests/fixtures.h"
 #include "motion/yaml_config.h"
 
 namespace trajaug {
@@ -220,6 +222,30 @@ TEST(Synth, SameSeedSameBytesAnyThreadCount) {
   c.seed = 4;
   const SynthCapture other = generate_capture(c);
   EXPECT_NE(other.takes[0].clip.pos(300, 0), generate_capture(a).takes[0].clip.pos(300, 0));
+}
+
+// Golden bytes (a stage's output byte for byte, across versions, not only
+// across runs): the procedural capture of seed 3 (half a minute, a 6 s
+// standing take) as the BVH and contacts text `synth-capture` writes, and
+// imported (mirrored, 60 Hz, as `import --mirror`) as .tadb bytes, by FNV-1a 64
+// hash. A change to the generator, the BVH writer, the importer or the .tadb
+// format changes a hash. When the change is intended, regenerate: run
+//   build/bin/test_synth --gtest_filter='Synth.GoldenBytes*'
+// copy the values the failure prints (the first of each EXPECT_EQ) into the
+// table below, and say in the commit why the bytes changed.
+TEST(Synth, GoldenBytesOfTheCaptureAndItsImport) {
+  using test_fixture::fnv1a64_hex;
+  const SynthCapture cap = test_fixture::procedural_capture(0.5, 6.0, 3);
+  const std::string dir = temp_dir("golden");
+  write_capture(cap, dir);
+  ImportOptions io;
+  io.mirror = true;
+  const std::vector<uint8_t> tadb = serialize_tadb(capture_database(cap, io));
+  EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/walk1_subject5.bvh", 1 << 30)), "1b25e264116a5ba9");
+  EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/walk1_subject5.contacts.csv", 1 << 30)), "21ee622a0725791e");
+  EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/pushAndStumble1_subject5.bvh", 1 << 30)), "956d01570928f86b");
+  EXPECT_EQ(fnv1a64_hex(tadb), "9bafedda97ed39b2");
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Synth, OptionsAreValidated) {

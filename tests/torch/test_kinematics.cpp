@@ -3,6 +3,7 @@
 #include "motion/progress.h"
 #include "motion/synth/synth_capture.h"
 #include "train/torch/kinematics.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
@@ -44,10 +45,7 @@ TEST(Kinematics, FusedFunctionMatchesTheOpGraphValuesAndGradients) {
 
 TEST(Kinematics, CharacterSpaceIsTheWorldPoseSeenFromTheSimulationBone) {
   Progress::set_enabled(false);
-  SynthOptions s;
-  s.minutes = 0.3;
-  s.standing_take_s = 4.0;
-  const MotionDatabase db = capture_database(generate_capture(s), ImportOptions{});
+  const MotionDatabase db = test_fixture::procedural_database(0.3, 4.0);
   const int J = db.num_bones, nb = J - 1, f = db.num_frames / 2;
   torch::Tensor lxfm = torch::empty({1, nb, 3, 3}), lpos = torch::empty({1, nb, 3}), lvel = torch::empty({1, nb, 3}),
                 lang = torch::empty({1, nb, 3});

@@ -2,9 +2,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <sstream>
 #include <unistd.h>
 
-#include "augment/recorded_control.h"
+#include "control/recorded_control.h"
 #include "models/mann.h"
 #include "models/mann_controller.h"
 #include "models/mann_dataset.h"
@@ -18,11 +19,10 @@
 #include "train/checkpoint.h"
 #include "train/mann_trainer.h"
 #include "train/phase_trainer.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
-
-const std::string kRef = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm";
 
 std::string temp_dir(const std::string& name) {
   const auto p = std::filesystem::temp_directory_path() / ("trajaug_mann_" + std::to_string(::getpid()) + "_" + name);
@@ -34,14 +34,11 @@ std::string temp_dir(const std::string& name) {
 const MotionDatabase& phased() {
   static const MotionDatabase db = [] {
     Progress::set_enabled(false);
-    SynthOptions s;
-    s.minutes = 1.0;
-    s.standing_take_s = 8.0;
-    MotionDatabase d = capture_database(generate_capture(s), ImportOptions{});
+    MotionDatabase d = test_fixture::procedural_database(1.0, 8.0);
     PhaseOptions p;
-    p.epochs = 1;
-    p.restart_epochs = 1;
-    p.learning_rate = 1e-3f;
+    p.schedule.epochs = 1;
+    p.schedule.restart_epochs = 1;
+    p.schedule.learning_rate = 1e-3f;
     const std::string dir = temp_dir("pae");
     label_phases(d, p, dir, false);
     std::filesystem::remove_all(dir);
@@ -53,9 +50,9 @@ const MotionDatabase& phased() {
 MannTrainOptions small_options(int epochs) {
   MannTrainOptions o;
   o.hidden = {128, 128};
-  o.epochs = epochs;
-  o.restart_epochs = 8;
-  o.log_every = 20;
+  o.schedule.epochs = epochs;
+  o.schedule.restart_epochs = 8;
+  o.schedule.log_every = 20;
   return o;
 }
 
@@ -131,7 +128,7 @@ TEST(Mann, TrainsAndTheControllerFollowsTheRecordedSteering) {
   }
   start.contacts.assign(db.num_contacts(), 1);
   mann.reset(start);
-  const ControlTrajectory c = load_recorded_control(kRef + "/simulation_walk.bin");
+  const ControlTrajectory c = load_recorded_control(test_fixture::recording("simulation_walk.bin"));
   double len_err = 0.0, travelled = 0.0;
   float worst = 0.0f;
   long n = 0;
@@ -292,6 +289,52 @@ TEST(MannTrainOptions, RobustnessKeysParseAndOnlyASetOneEntersTheSignature) {
       EXPECT_NE(std::string(e.what()).find("bad.yaml"), std::string::npos) << e.what();
     }
   }
+}
+
+// The auxiliary loss weights of docs/TRAINING.md: 0.1 on foot skating and
+// 0.001 on bone length, by default, in the paper preset, and in effect. The
+// first loss-log row (step 1: the first batch, before any update) of a run
+// with both weights at 1 holds the unweighted terms; the defaults' row holds
+// exactly 0.1 and 0.001 of them, and the same L1 term.
+TEST(Mann, FootSkatingAndBoneLengthLossWeightsAre01And0001) {
+  const MannTrainOptions defaults;
+  EXPECT_FLOAT_EQ(defaults.foot_skating_weight, 0.1f);
+  EXPECT_FLOAT_EQ(defaults.bone_length_weight, 0.001f);
+  const YamlMap paper = YamlMap::load_file(std::string(TRAJAUG_SOURCE_DIR) + "/configs/paper.yaml");
+  const MannTrainOptions preset = MannTrainOptions::from_yaml(paper.map("mann"), MannTrainOptions{});
+  EXPECT_FLOAT_EQ(preset.foot_skating_weight, 0.1f);
+  EXPECT_FLOAT_EQ(preset.bone_length_weight, 0.001f);
+
+  const MotionDatabase& db = phased();
+  // step, lr, loss, l1, foot_skating, bone_length of the first row.
+  auto first_row = [&](float fs_weight, float bl_weight, const std::string& name) {
+    MannTrainOptions o = small_options(1);
+    o.schedule.iterations = 1;
+    o.schedule.log_every = 1;
+    o.foot_skating_weight = fs_weight;
+    o.bone_length_weight = bl_weight;
+    const std::string dir = temp_dir(name);
+    train_mann(db, o, dir, false);
+    const std::string csv = read_text_file(dir + "/mann_loss.csv", 1 << 20);
+    std::filesystem::remove_all(dir);
+    EXPECT_EQ(csv.rfind("step,lr,loss,l1,foot_skating,bone_length\n", 0), 0u) << csv;
+    std::vector<double> row;
+    std::stringstream line(csv.substr(csv.find('\n') + 1));
+    for (std::string cell; row.size() < 6 && std::getline(line, cell, ',');) row.push_back(std::stod(cell));
+    return row;
+  };
+  const std::vector<double> weighted = first_row(defaults.foot_skating_weight, defaults.bone_length_weight, "w_default");
+  const std::vector<double> unit = first_row(1.0f, 1.0f, "w_unit");
+  ASSERT_EQ(weighted.size(), 6u);
+  ASSERT_EQ(unit.size(), 6u);
+  RecordProperty("unweighted_foot_skating", std::to_string(unit[4]));
+  RecordProperty("unweighted_bone_length", std::to_string(unit[5]));
+  ASSERT_GT(unit[4], 0.0);  // the batch has planted contacts that move in the prediction
+  ASSERT_GT(unit[5], 0.0);
+  EXPECT_NEAR(weighted[3], unit[3], 1e-6 * unit[3]);  // the same batch, the same L1
+  EXPECT_NEAR(weighted[4], 0.1 * unit[4], 1e-5 * unit[4]);
+  EXPECT_NEAR(weighted[5], 0.001 * unit[5], 1e-5 * unit[5]);
+  EXPECT_NEAR(weighted[2], weighted[3] + weighted[4] + weighted[5], 1e-5 * weighted[2]);  // the loss is their sum
 }
 
 TEST(Mann, ResumeGivesTheSameBytes) {

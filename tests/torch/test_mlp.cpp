@@ -2,14 +2,16 @@
 
 #include "models/torch/mlp.h"
 #include "motion/error.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
 
-const std::string kRef = std::string(TRAJAUG_SHARED_DIR) + "/reference/holden-lmm/";
+const std::string kRef = test_fixture::reference_nets(true);
 
 // The flat Eigen runtime and the LibTorch forward agree within 1e-5 relative.
 TEST(Mlp, FlatRuntimeMatchesTheLibTorchForward) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   torch::manual_seed(0);
   for (const char* name : {"decompressor.bin", "stepper.bin", "projector.bin"}) {
     const FlatNet flat = read_nnet(kRef + name);
@@ -40,6 +42,7 @@ TEST(Mlp, FlatRuntimeMatchesTheLibTorchForward) {
 }
 
 TEST(Mlp, FlatConversionRoundTripsExactly) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kReferenceNets);
   const FlatNet flat = read_nnet(kRef + "stepper.bin");
   Mlp mlp = from_flat_net(flat);
   const FlatNet back = to_flat_net(mlp);

@@ -10,6 +10,7 @@
 #include "motion/synth/synth_capture.h"
 #include "motion/tadb_io.h"
 #include "train/phase_trainer.h"
+#include "tests/fixtures.h"
 
 namespace trajaug {
 namespace {
@@ -28,10 +29,10 @@ struct Labelled {
 
 PhaseOptions test_options() {
   PhaseOptions o;
-  o.epochs = 6;
-  o.restart_epochs = 6;
-  o.learning_rate = 1e-3f;
-  o.log_every = 20;
+  o.schedule.epochs = 6;
+  o.schedule.restart_epochs = 6;
+  o.schedule.learning_rate = 1e-3f;
+  o.schedule.log_every = 20;
   return o;
 }
 
@@ -40,10 +41,7 @@ const Labelled& labelled() {
   static const Labelled l = [] {  // built once per process
     Progress::set_enabled(false);
     Labelled r;
-    SynthOptions s;
-    s.minutes = 2.0;
-    s.standing_take_s = 10.0;
-    r.capture = generate_capture(s);
+    r.capture = test_fixture::procedural_capture(2.0, 10.0);
     r.db = capture_database(r.capture, ImportOptions{});
     for (size_t t = 0; t < r.capture.takes.size(); ++t) {
       const SynthTake& take = r.capture.takes[t];
@@ -183,18 +181,15 @@ TEST(Phases, LabelTheProceduralCaptureFaithfully) {
 
 TEST(Phases, ResumeGivesTheSameBytes) {
   Progress::set_enabled(false);
-  SynthOptions s;
-  s.minutes = 0.4;
-  s.standing_take_s = 4.0;
-  const MotionDatabase src = capture_database(generate_capture(s), ImportOptions{});
+  const MotionDatabase src = test_fixture::procedural_database(0.4, 4.0);
   PhaseOptions o = test_options();
-  o.epochs = 2;
+  o.schedule.epochs = 2;
   MotionDatabase a = src, b = src;
   const std::string da = temp_dir("ra"), db = temp_dir("rb");
   label_phases(a, o, da, false);
-  o.epochs = 1;
+  o.schedule.epochs = 1;
   label_phases(b, o, db, false);
-  o.epochs = 2;
+  o.schedule.epochs = 2;
   label_phases(b, o, db, true);
   EXPECT_TRUE(a.phases.phase == b.phases.phase);
   EXPECT_TRUE(a.phases.amplitude == b.phases.amplitude);

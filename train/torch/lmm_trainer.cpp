@@ -12,8 +12,8 @@
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
-#include "augment/feature_search.h"
-#include "augment/features.h"
+#include "control/feature_search.h"
+#include "control/features.h"
 #include "models/nnet.h"
 #include "models/torch/lmm_modules.h"
 #include "motion/error.h"
@@ -34,13 +34,16 @@ namespace {
 using torch::Tensor;
 
 // Per-frame training data. Column blocks of Y (per frame), in order: local
-// positions, 6-D rotations, velocities, angular velocities of bones 1..; the
-// same four in character space (the simulation bone's frame, so the data is
-// invariant to where a clip stands and faces); the root's local velocity and
-// angular velocity; contacts: together the compressor's input. Then the
-// character-space rotation matrices (for the character-space rotation loss).
+// positions, 6-D rotations, velocities, angular velocities of bones 1.. (the
+// per-bone blocks of the pose layout, at its offsets); the same four in
+// character space (the simulation bone's frame, so the data is invariant to
+// where a clip stands and faces); the root's local velocity and angular
+// velocity; contacts (the pose layout's root blocks): together the
+// compressor's input. Then the character-space rotation matrices (for the
+// character-space rotation loss).
 struct LmmData {
   LmmSizes sizes;
+  LmmPoseLayout pose;  // the decompressor's output
   int nb = 0;  // bones - 1
   float dt = 1.0f / 60.0f;
   std::vector<int> parents;
@@ -72,7 +75,8 @@ LmmData build_data(const MotionDatabase& db, int latent) {
     fail("lmm: the database has {} contact joints; the LMM runtime needs 2 (left and right toe)", db.num_contacts());
   }
   d.sizes = LmmSizes{27, latent, J, 2};
-  d.nb = J - 1;
+  d.pose = d.sizes.pose();
+  d.nb = d.pose.moving_bones();
   d.dt = 1.0f / db.fps;
   d.parents = db.skeleton.parents;
   for (int j = 1; j < J; ++j) {
@@ -81,19 +85,20 @@ LmmData build_data(const MotionDatabase& db, int latent) {
   d.frames = db.num_frames;
   d.ranges = db.ranges;
   const int nb = d.nb;
+  const LmmPoseLayout& pl = d.pose;
   int c = 0;
   auto block = [&c](int n) { const int o = c; c += n; return o; };
-  d.o_lpos = block(3 * nb);
-  d.o_ltxy = block(6 * nb);
-  d.o_lvel = block(3 * nb);
-  d.o_lang = block(3 * nb);
-  d.o_cpos = block(3 * nb);
-  d.o_ctxy = block(6 * nb);
-  d.o_cvel = block(3 * nb);
-  d.o_cang = block(3 * nb);
-  d.o_rvel = block(3);
-  d.o_rang = block(3);
-  d.o_con = block(2);
+  d.o_lpos = block(pl.positions().size);
+  d.o_ltxy = block(pl.rotations().size);
+  d.o_lvel = block(pl.velocities().size);
+  d.o_lang = block(pl.angular_velocities().size);
+  d.o_cpos = block(pl.positions().size);
+  d.o_ctxy = block(pl.rotations().size);
+  d.o_cvel = block(pl.velocities().size);
+  d.o_cang = block(pl.angular_velocities().size);
+  d.o_rvel = block(pl.root_velocity().size);
+  d.o_rang = block(pl.root_angular_velocity().size);
+  d.o_con = block(pl.contacts().size);
   d.o_cxfm = block(9 * nb);
   d.cols = c;
   d.y.assign(static_cast<size_t>(d.frames) * d.cols, 0.0f);
@@ -230,13 +235,18 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   Mlp compressor = make_lmm_compressor(o.architecture, d.sizes);
   Mlp decompressor = make_lmm_decompressor(o.architecture, d.sizes);
   const int nb = d.nb, din = d.sizes.compressor_inputs(), nf = d.features.dims;
+  const LmmPoseLayout& pl = d.pose;
+  const int npos = pl.positions().size, ntxy = pl.rotations().size, nvel = pl.velocities().size;
+  const int nang = pl.angular_velocities().size;
   // Compressor input: per-column means, one std per block (as the reference).
   const ColumnStats all = column_stats(d.y.data(), d.frames, din, d.cols);
   std::vector<float> cin_std;
-  for (auto [off, n] : {std::pair{d.o_lpos, 3 * nb}, std::pair{d.o_ltxy, 6 * nb}, std::pair{d.o_lvel, 3 * nb},
-                        std::pair{d.o_lang, 3 * nb}, std::pair{d.o_cpos, 3 * nb}, std::pair{d.o_ctxy, 6 * nb},
-                        std::pair{d.o_cvel, 3 * nb}, std::pair{d.o_cang, 3 * nb}, std::pair{d.o_rvel, 3},
-                        std::pair{d.o_rang, 3}, std::pair{d.o_con, 2}}) {
+  for (auto [off, n] : {std::pair{d.o_lpos, npos}, std::pair{d.o_ltxy, ntxy}, std::pair{d.o_lvel, nvel},
+                        std::pair{d.o_lang, nang}, std::pair{d.o_cpos, npos}, std::pair{d.o_ctxy, ntxy},
+                        std::pair{d.o_cvel, nvel}, std::pair{d.o_cang, nang},
+                        std::pair{d.o_rvel, pl.root_velocity().size},
+                        std::pair{d.o_rang, pl.root_angular_velocity().size},
+                        std::pair{d.o_con, pl.contacts().size}}) {
     float s = column_stats(d.y.data() + off, d.frames, n, d.cols).group_std;
     if (!(s > 0.0f)) s = 1.0f;  // a constant block (e.g. contacts never change): left unscaled
     cin_std.insert(cin_std.end(), static_cast<size_t>(n), s);
@@ -245,7 +255,8 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
                     std::vector<float>(d.sizes.latent, 1.0f));
   // Decompressor: identity input (features are normalised already), per-column output.
   std::vector<float> out_mean, out_std;
-  for (auto [off, n] : {std::pair{d.o_lpos, 15 * nb}, std::pair{d.o_rvel, 8}}) {
+  // In the pose layout's order: Y's local per-bone blocks, then its root blocks.
+  for (auto [off, n] : {std::pair{d.o_lpos, pl.bone_blocks().size}, std::pair{d.o_rvel, pl.root_blocks().size}}) {
     const ColumnStats s = column_stats(d.y.data() + off, d.frames, n, d.cols);
     append(out_mean, s.mean);
     append(out_std, s.std);
@@ -279,16 +290,20 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
       shape.insert(shape.begin(), N);
       return t.narrow(1, off, n).reshape(shape);
     };
-    const Tensor lpos = cut(out, 0, 3 * nb, {nb, 3}), ltxy = cut(out, 3 * nb, 6 * nb, {nb, 3, 2});
-    const Tensor lvel = cut(out, 9 * nb, 3 * nb, {nb, 3}), lang = cut(out, 12 * nb, 3 * nb, {nb, 3});
-    const Tensor rvel = out.narrow(1, 15 * nb, 3), rang = out.narrow(1, 15 * nb + 3, 3);
-    const Tensor con = out.narrow(1, 15 * nb + 6, 2);
-    const Tensor g_lpos = cut(Yb, d.o_lpos, 3 * nb, {nb, 3}), g_ltxy = cut(Yb, d.o_ltxy, 6 * nb, {nb, 3, 2});
-    const Tensor g_lvel = cut(Yb, d.o_lvel, 3 * nb, {nb, 3}), g_lang = cut(Yb, d.o_lang, 3 * nb, {nb, 3});
-    const Tensor g_cpos = cut(Yb, d.o_cpos, 3 * nb, {nb, 3}), g_cxfm = cut(Yb, d.o_cxfm, 9 * nb, {nb, 3, 3});
-    const Tensor g_cvel = cut(Yb, d.o_cvel, 3 * nb, {nb, 3}), g_cang = cut(Yb, d.o_cang, 3 * nb, {nb, 3});
-    const Tensor g_rvel = Yb.narrow(1, d.o_rvel, 3), g_rang = Yb.narrow(1, d.o_rang, 3);
-    const Tensor g_con = Yb.narrow(1, d.o_con, 2);
+    auto part = [&](LmmPoseBlock b) { return out.narrow(1, b.offset, b.size); };
+    const Tensor lpos = cut(out, pl.positions().offset, npos, {nb, 3});
+    const Tensor ltxy = cut(out, pl.rotations().offset, ntxy, {nb, 3, 2});
+    const Tensor lvel = cut(out, pl.velocities().offset, nvel, {nb, 3});
+    const Tensor lang = cut(out, pl.angular_velocities().offset, nang, {nb, 3});
+    const Tensor rvel = part(pl.root_velocity()), rang = part(pl.root_angular_velocity());
+    const Tensor con = part(pl.contacts());
+    const Tensor g_lpos = cut(Yb, d.o_lpos, npos, {nb, 3}), g_ltxy = cut(Yb, d.o_ltxy, ntxy, {nb, 3, 2});
+    const Tensor g_lvel = cut(Yb, d.o_lvel, nvel, {nb, 3}), g_lang = cut(Yb, d.o_lang, nang, {nb, 3});
+    const Tensor g_cpos = cut(Yb, d.o_cpos, npos, {nb, 3}), g_cxfm = cut(Yb, d.o_cxfm, 9 * nb, {nb, 3, 3});
+    const Tensor g_cvel = cut(Yb, d.o_cvel, nvel, {nb, 3}), g_cang = cut(Yb, d.o_cang, nang, {nb, 3});
+    const Tensor g_rvel = Yb.narrow(1, d.o_rvel, pl.root_velocity().size);
+    const Tensor g_rang = Yb.narrow(1, d.o_rang, pl.root_angular_velocity().size);
+    const Tensor g_con = Yb.narrow(1, d.o_con, pl.contacts().size);
     // Character space through FK, the root from the ground truth.
     const CharacterSpace c = fk_character(xfm_from_txy(ltxy), lpos, lvel, lang, g_rvel, g_rang, d.parents);
     auto fd = [&](const Tensor& t) {

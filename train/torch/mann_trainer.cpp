@@ -52,7 +52,9 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   // The pairs are the same bytes for any thread count: use every core.
   MannDataset data = build_mann_dataset(db, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   const MannLayout& l = data.layout;
-  if (data.size() < o.batch_size) fail("mann: {} training pairs, fewer than one batch of {}", data.size(), o.batch_size);
+  if (data.size() < o.schedule.batch_size) {
+    fail("mann: {} training pairs, fewer than one batch of {}", data.size(), o.schedule.batch_size);
+  }
   MannNet net;
   net.layout = l;
   net.fps = db.fps;
@@ -93,7 +95,7 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   std::vector<float> lengths(net.bone_lengths.begin() + 1, net.bone_lengths.end());
   const Tensor bone_len = torch::tensor(lengths);
 
-  const int B = o.batch_size;
+  const int B = o.schedule.batch_size;
   // With rollouts the batch items are runs of K consecutive pairs in one
   // range: pair i starts one when frames i .. i + K - 1 follow each other.
   const int K = o.rollout_frames;
@@ -110,12 +112,8 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   TrainLoopSpec spec;
   spec.name = "mann";
   spec.label = "mann";
-  spec.iterations = o.iterations > 0 ? o.iterations : per_epoch * o.epochs;
-  spec.checkpoint_every = o.checkpoint_every;
-  spec.log_every = o.log_every;
+  use_train_schedule(spec, o.schedule, per_epoch);
   spec.seed = mix_seed(o.seed, 22);
-  use_adamw_warm_restarts(spec, o.learning_rate, o.weight_decay, o.iterations > 0 ? o.iterations : per_epoch * o.restart_epochs,
-                          o.iterations > 0 ? 1.0f : o.restart_mult);
   spec.terms = {"l1", "foot_skating", "bone_length"};
   spec.parameters = mann->parameters();
   spec.signature = o.signature() + fmt::format(" pairs={} data={:08x}", data.size(), fingerprint);

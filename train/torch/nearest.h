@@ -11,7 +11,7 @@
 
 #include <torch/torch.h>
 
-#include "augment/feature_search.h"
+#include "control/feature_search.h"
 
 namespace trajaug {
 

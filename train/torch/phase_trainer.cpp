@@ -72,7 +72,8 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   db.validate();
   if (db.num_bones < 2) fail("phases: the database has no joints besides the root");
   const int T = o.window_samples(db.fps), stride = o.stride(db.fps);
-  if (db.num_frames < o.batch_size) fail("phases: {} frames, fewer than one batch of {}", db.num_frames, o.batch_size);
+  const int B = o.schedule.batch_size;
+  if (db.num_frames < B) fail("phases: {} frames, fewer than one batch of {}", db.num_frames, B);
   std::filesystem::create_directories(work_dir);
   torch::set_num_threads(std::max(1, o.threads));
   std::vector<float> mean, std_dev;
@@ -94,19 +95,14 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   torch::manual_seed(mix_seed(o.seed, 7));
   Pae pae(po);
 
-  const int B = o.batch_size;
   // Epoch e visits the frames in a shuffle seeded by (seed, 1000 + e).
   EpochOrder order(db.num_frames, B, o.seed, 1000);
   const int64_t per_epoch = order.batches_per_epoch();
   TrainLoopSpec spec;
   spec.name = "pae";
   spec.label = "phases pae";
-  spec.iterations = o.iterations > 0 ? o.iterations : per_epoch * o.epochs;
-  spec.checkpoint_every = o.checkpoint_every;
-  spec.log_every = o.log_every;
+  use_train_schedule(spec, o.schedule, per_epoch);
   spec.seed = mix_seed(o.seed, 8);
-  use_adamw_warm_restarts(spec, o.learning_rate, o.weight_decay, o.iterations > 0 ? o.iterations : per_epoch * o.restart_epochs,
-                          o.iterations > 0 ? 1.0f : o.restart_mult);
   spec.terms = {"reconstruction"};
   spec.parameters = pae->parameters();
   std::vector<float> norm = mean;
@@ -122,7 +118,7 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   };
   spdlog::info("phases: {} frames, {} channels of joint velocity, window {} samples every {} frames ({:.2f} s), {} phase "
                "channels, {} iterations of batch {}",
-               db.num_frames, D, T, stride, T * po.sample_dt, o.channels, spec.iterations, o.batch_size);
+               db.num_frames, D, T, stride, T * po.sample_dt, o.channels, spec.iterations, B);
   const TrainLoopResult r = run_train_loop(spec, work_dir, resume);
 
   // Label every frame from its centred window.

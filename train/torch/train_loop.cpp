@@ -11,7 +11,6 @@
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "motion/progress.h"
-#include "train/phase_trainer.h"
 #include "train/torch/flat_parameters.h"
 
 namespace trajaug {
@@ -50,11 +49,16 @@ const int64_t* EpochOrder::batch(int64_t step) {
   return order_.data() + (step % per_epoch_) * batch_;
 }
 
-void use_adamw_warm_restarts(TrainLoopSpec& spec, float lr, float weight_decay, int64_t first_period, float mult) {
+void use_train_schedule(TrainLoopSpec& spec, const TrainSchedule& schedule, int64_t batches_per_epoch) {
+  spec.iterations = schedule.total_iterations(batches_per_epoch);
+  spec.checkpoint_every = schedule.checkpoint_every;
+  spec.log_every = schedule.log_every;
   spec.optimizer.kind = OptimizerKind::kAdamW;
   spec.optimizer.amsgrad = false;
-  spec.optimizer.weight_decay = weight_decay;
-  spec.learning_rate = [=](int64_t step) { return cosine_restart_lr(lr, step, first_period, mult); };
+  spec.optimizer.weight_decay = schedule.weight_decay;
+  spec.learning_rate = [schedule, batches_per_epoch](int64_t step) {
+    return schedule.learning_rate_at(step, batches_per_epoch);
+  };
 }
 
 TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, bool resume) {

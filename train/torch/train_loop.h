@@ -16,6 +16,7 @@
 #include "motion/random.h"
 #include "train/checkpoint.h"
 #include "train/optimizer.h"
+#include "train/train_schedule.h"
 
 namespace trajaug {
 
@@ -61,9 +62,12 @@ class EpochOrder {
   int64_t epoch_ = -1;
 };
 
-// AdamW (no AMSGrad) with cosine annealing and warm restarts, the first period
-// `first_period` steps, each next `mult` times longer (the PAE's and MANN's).
-void use_adamw_warm_restarts(TrainLoopSpec& spec, float lr, float weight_decay, int64_t first_period, float mult);
+// The PAE's and MANN's schedule for epochs of `batches_per_epoch` batches:
+// the iteration count (schedule.iterations, else that many epochs), the
+// checkpoint and log intervals, and AdamW (no AMSGrad) with the schedule's
+// weight decay under cosine annealing with warm restarts
+// (TrainSchedule::learning_rate_at). The batch RNG seed is the trainer's.
+void use_train_schedule(TrainLoopSpec& spec, const TrainSchedule& schedule, int64_t batches_per_epoch);
 
 // Trains in `out_dir`; with `resume`, continues from OUT/NAME.ckpt when it
 // exists. Throws Error on a non-finite loss (naming the step and term) and on

@@ -1,0 +1,39 @@
+#pragma once
+// `trajaug reproduce`: the paper's experiment in one command (DESIGN.md, paper
+// §5). From one source capture it builds the three training datasets
+//   Original  the source database;
+//   Manual    motion matching steered by recorded human control (the first two
+//             thirds of Holden's two recordings, optionally mirrored, plus any
+//             gamepad CSV logs), with the source appended — the paper's
+//             user-recorded dataset;
+//   TrajAug   the augment preset (balanced + forward-biased parts + the source);
+// labels their phases (DeepPhase), trains MANN and the LMM networks on each
+// (once per seed), steers every controller with the test sets, and writes
+// Table 1 (table1.md / .csv / .json), the coverage of each dataset and the
+// figures. Each stage calls the function its own subcommand calls
+// (commands/stages.h, commands/torch/training.h).
+//
+// Caching: every data and training stage has a key, the FNV-1a 64 hash of the
+// trajaug version, its config sections (as YAML text), its seed and the keys of
+// its inputs (external inputs — BVH files, recordings, gamepad logs — by the
+// hash of their bytes). A stage whose key file (OUT/cache/STAGE.key) matches
+// and whose outputs exist is skipped; any other is redone from scratch, and so
+// is everything downstream of it, because its key changes with its inputs'.
+// Stages are deterministic (same key, same bytes), so a chained key stands for
+// the content of its outputs. Evaluation (seconds) always reruns.
+//
+// The `reproduce:` section's settings (ReproduceSettings) are LibTorch-free, in
+// eval/reproduce.h; run_reproduce() exists only in builds with LibTorch.
+
+#include "commands/commands.h"
+#include "eval/table1.h"
+
+namespace trajaug {
+
+// Runs (or resumes from the cache) the whole chain with `config` (which must
+// come from a file: its hash goes into the table); writes the table and
+// returns it. Throws Error when a stage fails (a controller that diverges on a
+// test set is not a failure: its cell says so).
+Table1 run_reproduce(const ReproduceArgs& args, const Config& config);
+
+}  // namespace trajaug
