@@ -8,8 +8,8 @@
 #include "control/recorded_control.h"
 #include "models/mann.h"
 #include "models/mann_controller.h"
-#include "motion/random.h"
 #include "motion/synth/synth_capture.h"
+#include "tests/mann_fixture.h"
 
 namespace trajaug {
 namespace {
@@ -23,33 +23,7 @@ MannNet random_net() {
   n.skeleton_parents = s.parents;
   n.contact_bones = {s.find("LeftToe"), s.find("RightToe")};
   for (int j = 0; j < s.num_bones(); ++j) n.bone_lengths.push_back(s.offsets[j].norm());
-  const MannLayout& l = n.layout;
-  Random r(1);
-  auto rnd = [&r](int rows, int cols, float scale) {
-    Eigen::MatrixXf m(rows, cols);
-    for (int i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(r.uniform(-scale, scale));
-    return m;
-  };
-  n.gating_w0 = rnd(128, l.g_size(), 0.05f);
-  n.gating_b0 = rnd(128, 1, 0.05f);
-  n.gating_w1 = rnd(8, 128, 0.05f);
-  n.gating_b1 = rnd(8, 1, 0.05f);
-  const std::vector<int> sizes = {l.x_size(), 512, 512, l.y_size()};
-  n.weights.resize(3);
-  n.biases.resize(3);
-  for (int k = 0; k < 3; ++k) {
-    for (int e = 0; e < 8; ++e) {
-      n.weights[k].push_back(rnd(sizes[k + 1], sizes[k], 0.02f));
-      n.biases[k].push_back(rnd(sizes[k + 1], 1, 0.02f));
-    }
-  }
-  n.x_mean = Eigen::VectorXf::Zero(l.x_size());
-  n.x_std = Eigen::VectorXf::Ones(l.x_size());
-  n.g_mean = Eigen::VectorXf::Zero(l.g_size());
-  n.g_std = Eigen::VectorXf::Ones(l.g_size());
-  n.y_mean = Eigen::VectorXf::Zero(l.y_size());
-  n.y_std = Eigen::VectorXf::Constant(l.y_size(), 0.01f);
-  n.gait_amplitude.assign(static_cast<size_t>(MannLayout::kGaitClasses) * l.channels, 1.0f);
+  test_fixture::randomise_mann_weights(n, 8, 128, 512, 0.05f, 0.02f, 1);
   return n;
 }
 
