@@ -10,6 +10,7 @@
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "motion/math.h"
+#include "motion/spring_exact.h"
 #include "motion/yaml_config.h"
 
 namespace trajaug {
@@ -80,16 +81,10 @@ std::optional<Problem> find_problem(const ControlOptions& o) {
   return std::nullopt;
 }
 
-// Critically damped spring toward `goal` (Holden's spring_damper_exact, the form
-// of motion/synth/root_path.cpp); snaps onto a zero goal once within 1e-4 so
-// idle really is zero.
+// The generators' spring (motion/spring_exact.h), snapping onto a zero goal
+// once within 1e-4 so idle really is zero.
 void spring(double& x, double& v, double goal, double halflife_s, double dt) {
-  const double y = 2.0 * std::log(2.0) / halflife_s;  // half the damping
-  const double j0 = x - goal;
-  const double j1 = v + j0 * y;
-  const double e = std::exp(-y * dt);
-  x = e * (j0 + j1 * dt) + goal;
-  v = e * (v - j1 * y * dt);
+  spring_damper_exact(x, v, goal, halflife_s, dt);
   if (goal == 0.0 && std::abs(x) < 1e-4 && std::abs(v) < 1e-4) x = v = 0.0;
 }
 

@@ -4,20 +4,11 @@
 #include <cmath>
 
 #include "motion/math.h"
+#include "motion/spring_exact.h"
 
 namespace trajaug::synth {
 
 namespace {
-
-// Critically damped spring toward `goal` (Holden's "spring_damper_exact" form).
-void spring(double& x, double& v, double goal, double halflife_s, double dt) {
-  const double y = 2.0 * std::log(2.0) / halflife_s;  // half the damping
-  const double j0 = x - goal;
-  const double j1 = v + j0 * y;
-  const double e = std::exp(-y * dt);
-  x = e * (j0 + j1 * dt) + goal;
-  v = e * (v - j1 * y * dt);
-}
 
 void shuffle(std::vector<Segment>& s, Random& rng) {
   for (int i = static_cast<int>(s.size()) - 1; i > 0; --i) std::swap(s[i], s[rng.index(i + 1)]);
@@ -179,9 +170,9 @@ RootPath simulate_root(const std::vector<Segment>& schedule, TakeKind kind, doub
     }
     p.run_blend.push_back(blend);
     // Integrate to the next step.
-    spring(vx, ax, gx, v_halflife, dt);
-    spring(vz, az, gz, v_halflife, dt);
-    spring(w, dw, w_goal, w_halflife, dt);
+    spring_damper_exact(vx, ax, gx, v_halflife, dt);
+    spring_damper_exact(vz, az, gz, v_halflife, dt);
+    spring_damper_exact(w, dw, w_goal, w_halflife, dt);
     yaw += w * dt;
     pos += vel * static_cast<float>(dt);
   }
