@@ -132,6 +132,10 @@ int run_cli(int argc, char** argv) {
       ->check(CLI::ExistingPath);
   rep->add_option("--profile", rep_profile, "skeleton profile of --source-bvh (default lafan1)");
   rep->add_option("--seeds", rep_seeds, "training seeds, e.g. 1,2,3 (default: the config's)");
+  int rep_jobs = 0;
+  rep->add_option("--jobs", rep_jobs, "stages run at once, each in its own process (default: one per core); the "
+                                      "outputs are the same bytes for any value")
+      ->check(CLI::Range(1, 256));
   rep->add_flag("--no-figures", rep_no_figures, "skip the figures (matplotlib)");
   rep->add_option("--figure-script", rep_script, "the figure script (default: the source tree's scripts/plot_reproduce.py)");
 
@@ -243,6 +247,7 @@ int run_cli(int argc, char** argv) {
       a.source_bvh = rep_bvh;
       a.profile = rep_profile;
       a.seeds = parse_seeds(rep_seeds);
+      a.jobs = rep_jobs;
       a.figures = !rep_no_figures;
       a.figure_script = rep_script;
       run_reproduce_command(a, config);

@@ -119,6 +119,7 @@ struct ReproduceArgs {
   std::string source_bvh;
   std::string profile = "lafan1";
   std::vector<uint64_t> seeds;  // empty: the config's
+  int jobs = 0;                 // stages at once; 0: one per core
   bool figures = true;
   std::string figure_script;    // empty: the source tree's scripts/plot_reproduce.py
 };

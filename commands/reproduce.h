@@ -13,6 +13,24 @@
 // figures. Each stage calls the function its own subcommand calls
 // (commands/stages.h, commands/torch/training.h).
 //
+// Stages: the chain is a graph (commands/stage_graph.h). Every stage starts as
+// soon as the stages whose outputs it reads are done, up to `--jobs` at once
+// (default one per core), each in its own process with its thread budget
+// (`--threads` for the data stages; LibTorch's `train_threads` for training):
+//   original -> manual, trajaug -> phases_D -> mann_D_seedS
+//                                -> lmm_D_seedS_p25 -> lmm_D_seedS_p50 -> lmm_D_seedS
+// (the lmm_*_pF stages are the learning curve's, reproduce.budget_fractions;
+// MANN writes its snapshots while it trains). Outputs are the same bytes for
+// any --jobs. Each stage logs to OUT/logs/STAGE.log; the terminal gets every
+// running stage's lines under its name. When a stage fails the others are
+// stopped and the error names it and its log. Evaluation follows, on a pool of
+// --threads workers (one job per dataset, controller, seed and budget).
+//
+// Budgets: MANN and the PAE train the same number of epochs on every dataset
+// (`epochs:`, fractions allowed), the LMM networks the same iterations; each
+// training stage writes a record (iterations, epochs, first and final loss)
+// that table1.json and table1.md list.
+//
 // Caching: every data and training stage has a key, the FNV-1a 64 hash of the
 // trajaug version, its config sections (as YAML text), its seed and the keys of
 // its inputs (external inputs — BVH files, recordings, gamepad logs — by the

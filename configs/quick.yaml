@@ -35,21 +35,19 @@ lmm:
 phases:
   channels: 5
   window_s: 2.0
-  epochs: 10
-  # One budget for every dataset (TrajAug is 6x the source): 2000 batches.
-  iterations: 2000
-  restart_epochs: 10
+  # The same epochs for every dataset (TrajAug is 6x the source), one cosine
+  # decay over the run: a quarter pass over each dataset's frames.
+  epochs: 0.25
+  restart_epochs: 0.25
   learning_rate: 0.001
 mann:
   experts: 8
   width: 512
-  epochs: 20
-  restart_epochs: 10
-  # One budget for every dataset, one cosine decay: 1000 batches of 32 runs of
-  # 8 frames, as many predictions as 8000 teacher-forced batches. Rollouts of
-  # 8 followed the stick on 90 of 90 runs (3 seeds, both sources), those of 4
-  # (the code's default) on 87 (docs/RESULTS.md).
-  iterations: 1000
+  # The same epochs for every dataset, one cosine decay: an epoch is as many
+  # predictions as the dataset has pairs (runs of 8 frames fed their own
+  # predicted pose; docs/TRAINING.md).
+  epochs: 1.5
+  restart_epochs: 1.5
   rollout_frames: 8
 reproduce:
   # `scripts/run.sh`: Table 1 on the embedded procedural capture. Paths are
@@ -60,3 +58,5 @@ reproduce:
   recorded_walk: ../data/holden-lmm/simulation_walk.bin
   recorded_run: ../data/holden-lmm/simulation_run.bin
   manual_mirror: true
+  # The learning curve: every MANN and LMM also after a quarter and half of its budget.
+  budget_fractions: [0.25, 0.5, 1.0]

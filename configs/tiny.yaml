@@ -20,17 +20,16 @@ lmm:
   log_every: 10
   checkpoint_every: 100
 phases:
-  epochs: 3
-  iterations: 300
-  restart_epochs: 3
+  # The same number of epochs for every dataset, one cosine decay over the run.
+  epochs: 0.7
+  restart_epochs: 0.7
   learning_rate: 0.001
   log_every: 20
 mann:
   # Narrow experts and a few epochs: the mechanics in CI.
   width: 128
-  epochs: 6
-  iterations: 300
-  restart_epochs: 6
+  epochs: 3
+  restart_epochs: 3
   log_every: 20
   checkpoint_every: 1000
 reproduce:
@@ -43,3 +42,5 @@ reproduce:
   recorded_run: ../data/holden-lmm/simulation_run.bin
   manual_mirror: false
   coverage_samples: 2000
+  # The learning curve's mechanics: every net also after half its budget.
+  budget_fractions: [0.5, 1.0]

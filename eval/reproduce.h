@@ -28,6 +28,9 @@ struct ReproduceSettings {
   int warmup_frames = 60;                       // MM frames before recording each Manual control
   int coverage_samples = 10000;
   bool write_bvh = false;                       // every evaluated run as BVH under OUT/eval_bvh
+  // The learning curve: each MANN and LMM is also evaluated after these
+  // fractions of its budget (ascending, in (0, 1], the last 1: the table's).
+  std::vector<double> budget_fractions = {0.25, 0.5, 1.0};
   // The embedded source when --source-bvh is not given: "procedural" (the
   // `synth:` capture) or "lmm-reference" (models/lmm_capture.h: the LMM nets in
   // `lmm_reference` steered by generated controls, options `lmm_capture:`).
@@ -37,11 +40,12 @@ struct ReproduceSettings {
 
   // Keys: seeds, controllers, test_sets, recorded_walk, recorded_run,
   // gamepad_logs, manual_mirror, manual_include_original, warmup_frames,
-  // coverage_samples, write_bvh, source, lmm_reference, lmm_capture (a mapping,
+  // coverage_samples, write_bvh, budget_fractions, source, lmm_reference, lmm_capture (a mapping,
   // LmmCaptureOptions::from_yaml). `base_dir` resolves relative paths.
   static ReproduceSettings from_yaml(const YamlMap& section, const std::string& base_dir);
   // Throws Error naming the first fault (unknown controller or test set, no
-  // seed, a recorded test set or Manual without its recording).
+  // seed, a recorded test set or Manual without its recording, budget
+  // fractions out of order or not ending at 1).
   void validate() const;
 };
 

@@ -24,7 +24,7 @@ bool contains(const std::vector<std::string>& v, const std::string& s) { return 
 
 ReproduceSettings ReproduceSettings::from_yaml(const YamlMap& m, const std::string& base_dir) {
   m.expect_keys({"seeds", "controllers", "test_sets", "recorded_walk", "recorded_run", "gamepad_logs", "manual_mirror",
-                 "manual_include_original", "warmup_frames", "coverage_samples", "write_bvh", "source",
+                 "manual_include_original", "warmup_frames", "coverage_samples", "write_bvh", "budget_fractions", "source",
                  "lmm_reference", "lmm_capture"});
   ReproduceSettings s;
   if (m.has("seeds")) {
@@ -53,6 +53,17 @@ ReproduceSettings ReproduceSettings::from_yaml(const YamlMap& m, const std::stri
   s.warmup_frames = m.integer("warmup_frames", s.warmup_frames, 0, 100000);
   s.coverage_samples = m.integer("coverage_samples", s.coverage_samples, 10, 10000000);
   s.write_bvh = m.boolean("write_bvh", s.write_bvh);
+  if (m.has("budget_fractions")) {
+    s.budget_fractions.clear();
+    for (const std::string& v : m.strings("budget_fractions")) {
+      double f = 0.0;
+      const auto r = std::from_chars(v.data(), v.data() + v.size(), f);
+      if (r.ec != std::errc() || r.ptr != v.data() + v.size()) {
+        fail("{}: expected a fraction of the training budget in (0, 1], found '{}'", m.where("budget_fractions"), v);
+      }
+      s.budget_fractions.push_back(f);
+    }
+  }
   s.source = m.string("source", s.source);
   s.lmm_reference = resolve(base_dir, m.string("lmm_reference", ""));
   if (m.has("lmm_capture")) s.lmm_capture = LmmCaptureOptions::from_yaml(m.map("lmm_capture"), s.lmm_capture);
@@ -66,6 +77,14 @@ ReproduceSettings ReproduceSettings::from_yaml(const YamlMap& m, const std::stri
 
 void ReproduceSettings::validate() const {
   if (seeds.empty()) fail("no training seed (seeds: [1, 2, 3])");
+  if (budget_fractions.empty() || budget_fractions.back() != 1.0) {
+    fail("budget_fractions must end with 1 (the full budget, the table's); e.g. [0.25, 0.5, 1]");
+  }
+  for (size_t i = 0; i < budget_fractions.size(); ++i) {
+    const double f = budget_fractions[i];
+    if (!(f > 0.0 && f <= 1.0)) fail("budget fraction {} must be in (0, 1]", f);
+    if (i > 0 && !(f > budget_fractions[i - 1])) fail("budget_fractions must ascend: {} after {}", f, budget_fractions[i - 1]);
+  }
   for (size_t i = 0; i < seeds.size(); ++i) {
     for (size_t j = 0; j < i; ++j) {
       if (seeds[i] == seeds[j]) fail("seed {} is given twice; each seed trains once", seeds[i]);

@@ -90,11 +90,14 @@ std::string csv_cell(const std::string& s) {
 }  // namespace
 
 std::vector<const Table1Run*> Table1::cell(const std::string& dataset, const std::string& controller,
-                                           const std::string& test_set) const {
+                                           const std::string& test_set, double budget) const {
   std::vector<const Table1Run*> out;
   for (uint64_t seed : seeds) {
     for (const Table1Run& r : runs) {
-      if (r.dataset == dataset && r.controller == controller && r.test_set == test_set && r.seed == seed) out.push_back(&r);
+      if (r.dataset == dataset && r.controller == controller && r.test_set == test_set && r.seed == seed &&
+          r.budget == budget) {
+        out.push_back(&r);
+      }
     }
   }
   return out;
@@ -122,6 +125,35 @@ std::string controller_title(const std::string& c) {
   if (c == "mm") return "Motion matching";
   return c;
 }
+
+namespace {
+
+// The learning curve of one (dataset, controller) at one budget fraction:
+// the mean over the test sets of each set's mean over seeds, and the runs
+// that follow.
+struct CurvePoint {
+  Stat fs, r;
+  int runs = 0, following = 0;
+};
+
+CurvePoint curve_point(const Table1& t, const std::string& d, const std::string& c, double budget) {
+  std::vector<double> fs, r;
+  CurvePoint p;
+  for (const std::string& s : t.test_sets) {
+    const CellStats cs = cell_stats(t.cell(d, c, s, budget));
+    if (cs.fs.n) fs.push_back(cs.fs.mean);
+    if (cs.r.n) r.push_back(cs.r.mean);
+    p.runs += cs.runs;
+    p.following += cs.following;
+  }
+  p.fs = stat_of(fs);
+  p.r = stat_of(r);
+  return p;
+}
+
+bool trained(const std::string& controller) { return controller != "mm"; }
+
+}  // namespace
 
 std::string table1_markdown(const Table1& t) {
   const bool several = t.seeds.size() > 1;
@@ -191,12 +223,45 @@ std::string table1_markdown(const Table1& t) {
     o << fmt::format("| {} | {} | {:.3f} | {:.3f} | {:.4f} |\n", d.name, d.frames, d.coverage_std,
                      d.coverage_std_max_normalised, d.foot_skating_m_per_frame_30hz);
   }
+  if (t.budget_fractions.size() > 1) {
+    o << "\n## Learning curves (after each fraction of the training budget: FS m/frame at 30 Hz / R s, the mean over "
+         "the test sets of the means over seeds; then the runs that follow)\n\n| Controller | Dataset |";
+    for (double b : t.budget_fractions) o << fmt::format(" {:g}% |", b * 100.0);
+    o << "\n|---|---|";
+    for (size_t k = 0; k < t.budget_fractions.size(); ++k) o << "---|";
+    o << "\n";
+    for (const std::string& c : t.controllers) {
+      if (!trained(c)) continue;
+      for (const std::string& d : t.datasets) {
+        o << "| " << c << " | " << d << " |";
+        for (double b : t.budget_fractions) {
+          const CurvePoint p = curve_point(t, d, c, b);
+          if (p.runs == 0) {
+            o << " — |";
+            continue;
+          }
+          o << fmt::format(" {} / {}, {}/{} |", p.fs.n ? fmt::format("{:.4f}", p.fs.mean) : "—",
+                           p.r.n ? fmt::format("{:.3f}", p.r.mean) : "—", p.following, p.runs);
+        }
+        o << "\n";
+      }
+    }
+  }
+  if (!t.training.empty()) {
+    o << "\n## Training (iterations, epochs over the dataset, first → final loss)\n\n"
+         "| Dataset | network | seed | budget | iterations | epochs | loss |\n|---|---|---|---|---|---|---|\n";
+    for (const Table1Training& r : t.training) {
+      o << fmt::format("| {} | {} | {} | {:g}% | {} | {:.3g} | {:.4g} → {:.4g} |\n", r.dataset, r.network, r.seed,
+                       r.budget * 100.0, r.iterations, r.epochs, r.first_loss, r.final_loss);
+    }
+  }
   bool failures = false;
   for (const Table1Run& r : t.runs) {
     if (r.ok) continue;
     if (!failures) o << "\n## Runs without a score\n\n";
     failures = true;
-    o << fmt::format("- {} / {} / {} / seed {}: {}\n", r.dataset, r.controller, r.test_set, r.seed, r.error);
+    o << fmt::format("- {} / {} / {} / seed {}{}: {}\n", r.dataset, r.controller, r.test_set, r.seed,
+                     r.budget == 1.0 ? std::string() : fmt::format(" / {:g}% budget", r.budget * 100.0), r.error);
   }
   if (!t.notes.empty()) {
     o << "\n## Notes\n\n";
@@ -233,7 +298,7 @@ std::string table1_json(const Table1& t) {
     for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_string(v[i]);
     return "[" + s + "]";
   };
-  o << "{\n  \"format\": \"trajaug-table1\", \"format_version\": 2,\n";
+  o << "{\n  \"format\": \"trajaug-table1\", \"format_version\": 3,\n";
   o << "  \"preset\": " << json_string(t.preset) << ", \"config_hash\": " << json_string(t.config_hash)
     << ", \"version\": " << json_string(t.version) << ",\n";
   o << "  \"seeds\": [" << fmt::format("{}", fmt::join(t.seeds, ", ")) << "], \"wall_s\": " << json_number(t.wall_s) << ",\n";
@@ -273,7 +338,7 @@ std::string table1_json(const Table1& t) {
   for (size_t i = 0; i < t.runs.size(); ++i) {
     const Table1Run& r = t.runs[i];
     o << (i ? ",\n" : "") << "    {\"dataset\": " << json_string(r.dataset) << ", \"controller\": " << json_string(r.controller)
-      << ", \"seed\": " << r.seed << ", \"ok\": " << (r.ok ? "true" : "false");
+      << ", \"seed\": " << r.seed << ", \"budget\": " << json_number(r.budget) << ", \"ok\": " << (r.ok ? "true" : "false");
     if (r.ok) {
       o << ", \"score\": " << score_json(r.score);
     } else {
@@ -281,7 +346,36 @@ std::string table1_json(const Table1& t) {
     }
     o << "}";
   }
-  o << "\n  ],\n  \"notes\": " << list(t.notes) << "\n}\n";
+  o << "\n  ],\n  \"budget_fractions\": [";
+  for (size_t i = 0; i < t.budget_fractions.size(); ++i) o << (i ? ", " : "") << json_number(t.budget_fractions[i]);
+  o << "],\n  \"curves\": [";
+  first = true;
+  for (const std::string& c : t.controllers) {
+    if (!trained(c)) continue;
+    for (const std::string& d : t.datasets) {
+      for (double b : t.budget_fractions) {
+        for (const std::string& s : t.test_sets) {
+          const CellStats cs = cell_stats(t.cell(d, c, s, b));
+          o << (first ? "\n" : ",\n") << "    {\"dataset\": " << json_string(d) << ", \"controller\": " << json_string(c)
+            << ", \"test_set\": " << json_string(s) << ", \"budget\": " << json_number(b) << ", \"runs\": " << cs.runs
+            << ", \"runs_following\": " << cs.following << ", \"foot_skating\": {\"mean\": "
+            << (cs.fs.n ? json_number(cs.fs.mean) : "null") << ", \"std\": " << (cs.fs.n ? json_number(cs.fs.std) : "null")
+            << "}, \"responsiveness\": {\"mean\": " << (cs.r.n ? json_number(cs.r.mean) : "null")
+            << ", \"std\": " << (cs.r.n ? json_number(cs.r.std) : "null") << "}}";
+          first = false;
+        }
+      }
+    }
+  }
+  o << (first ? "" : "\n  ") << "],\n  \"training\": [";
+  for (size_t i = 0; i < t.training.size(); ++i) {
+    const Table1Training& r = t.training[i];
+    o << (i ? ",\n" : "\n") << "    {\"dataset\": " << json_string(r.dataset) << ", \"network\": " << json_string(r.network)
+      << ", \"seed\": " << r.seed << ", \"budget\": " << json_number(r.budget) << ", \"iterations\": " << r.iterations
+      << ", \"epochs\": " << json_number(r.epochs) << ", \"first_loss\": " << json_number(r.first_loss)
+      << ", \"final_loss\": " << json_number(r.final_loss) << "}";
+  }
+  o << (t.training.empty() ? "" : "\n  ") << "],\n  \"notes\": " << list(t.notes) << "\n}\n";
   return o.str();
 }
 

@@ -11,6 +11,10 @@
   OUT/figures/loss_DATASET_seedS.png
                                   the training curves of the MANN and LMM
                                   networks (scripts/plot_training.py)
+  OUT/figures/budget.png          the learning curve: FS and R of each trained
+                                  controller after each fraction of its budget,
+                                  per dataset (mean over the test sets; bars:
+                                  the std over seeds)
 
 usage: plot_reproduce.py OUT
 """
@@ -92,7 +96,7 @@ def eval_paths(out, figs, table):
     # (a run without a score has no path; files of earlier configs are ignored).
     runs = {}
     for r in table["runs"]:
-        if not r["ok"]:
+        if not r["ok"] or r.get("budget", 1.0) != 1.0:
             continue
         test_set = r["score"]["test_set"]
         key = r["dataset"].lower()
@@ -127,10 +131,53 @@ def eval_paths(out, figs, table):
 def losses(out, figs):
     for key, _ in DATASETS:
         for seed_dir in sorted(glob.glob(os.path.join(out, "models", key, "seed*"))):
-            logs = sorted(glob.glob(os.path.join(seed_dir, "*", "*_loss.csv")))
+            # The full budget's folders (lmm_p25 and mann/p25 are learning-curve snapshots).
+            logs = sorted(f for f in glob.glob(os.path.join(seed_dir, "*", "*_loss.csv"))
+                          if "_p" not in os.path.basename(os.path.dirname(f)))
             if logs:
                 name = f"loss_{key}_{os.path.basename(seed_dir)}.png"
                 run([sys.executable, os.path.join(HERE, "plot_training.py")] + logs + ["--out", os.path.join(figs, name)])
+
+
+def budget_curves(out, figs, table):
+    fractions = table.get("budget_fractions", [1.0])
+    controllers = [c for c in table["controllers"] if c != "mm"]
+    if len(fractions) < 2 or not controllers:
+        return
+    fig, axes = plt.subplots(2, len(controllers), figsize=(6 * len(controllers), 8), squeeze=False)
+    for col, c in enumerate(controllers):
+        for _, label in DATASETS:
+            if label not in table["datasets"]:
+                continue
+            fs_mean, fs_std, r_mean, r_std = [], [], [], []
+            for b in fractions:
+                # Per seed: the mean over the test sets with a score.
+                fs_seed, r_seed = {}, {}
+                for r in table["runs"]:
+                    if (r["ok"] and r["controller"] == c and r["dataset"] == label and r.get("budget", 1.0) == b):
+                        fs_seed.setdefault(r["seed"], []).append(r["score"]["foot_skating_m_per_frame_30hz"])
+                        rd = r["score"]["responsiveness_s"]
+                        if rd is not None:
+                            r_seed.setdefault(r["seed"], []).append(rd)
+                fs = [np.mean(v) for v in fs_seed.values()]
+                rs = [np.mean(v) for v in r_seed.values()]
+                fs_mean.append(np.mean(fs) if fs else np.nan)
+                fs_std.append(np.std(fs, ddof=1) if len(fs) > 1 else 0.0)
+                r_mean.append(np.mean(rs) if rs else np.nan)
+                r_std.append(np.std(rs, ddof=1) if len(rs) > 1 else 0.0)
+            x = [100.0 * b for b in fractions]
+            axes[0][col].errorbar(x, fs_mean, yerr=fs_std, marker="o", capsize=3, label=label)
+            axes[1][col].errorbar(x, r_mean, yerr=r_std, marker="o", capsize=3, label=label)
+        axes[0][col].set_title(f"{c}: foot skating (m/frame at 30 Hz)")
+        axes[1][col].set_title(f"{c}: responsiveness (s)")
+        for row in range(2):
+            axes[row][col].set_xlabel("% of the training budget")
+            axes[row][col].set_xticks([100.0 * b for b in fractions])
+            axes[row][col].legend(fontsize=8)
+    fig.suptitle(f"Learning curves, mean over the test sets; bars: std over seeds {table['seeds']}")
+    fig.tight_layout()
+    fig.savefig(os.path.join(figs, "budget.png"), dpi=110)
+    plt.close(fig)
 
 
 def main():
@@ -148,6 +195,7 @@ def main():
     test_sets(out, figs, table)
     eval_paths(out, figs, table)
     losses(out, figs)
+    budget_curves(out, figs, table)
     print(f"plot_reproduce: figures in {figs}")
 
 

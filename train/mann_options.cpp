@@ -47,7 +47,12 @@ void MannTrainOptions::validate() const {
   }
   if (!(pose_noise >= 0.0f && pose_noise <= 10.0f)) fail("mann: pose_noise {} must be in [0, 10]", pose_noise);
   if (rollout_frames < 1 || rollout_frames > 60) fail("mann: rollout_frames {} must be in [1, 60]", rollout_frames);
+  for (double f : snapshot_fractions) {
+    if (!(f > 0.0 && f < 1.0)) fail("mann: snapshot fraction {} must be in (0, 1)", f);
+  }
 }
+
+std::string snapshot_dir(double fraction) { return fmt::format("p{:g}", fraction * 100.0); }
 
 std::string MannTrainOptions::signature() const {
   return fmt::format(

@@ -56,9 +56,17 @@ struct MannTrainOptions {
   // time; the gradient flows through the feedback), and the loss is the mean
   // over the run. 1: teacher forcing (each pair alone, the paper's). Costs K
   // forward and backward passes per iteration.
+  // An epoch is as many predictions as there are pairs: with rollouts of K
+  // frames, pairs / (batch_size K) iterations, so `epochs` means the same
+  // amount of data for any K.
   int rollout_frames = 4;
   uint64_t seed = 1234;
   int threads = 1;
+  // Learning-curve snapshots: for each fraction f in (0, 1), the net after
+  // round(f x iterations) updates is written to OUT/snapshot_dir(f)/mann.bin
+  // (not part of the signature: they do not change the weights). A resumed
+  // run writes only the snapshots still ahead of it.
+  std::vector<double> snapshot_fractions;
 
   // Section `mann:` with keys experts, gating_hidden, width, layers, dropout,
   // the schedule's (epochs, iterations, batch_size, learning_rate,
@@ -70,8 +78,13 @@ struct MannTrainOptions {
   std::string signature() const;
 };
 
+// "p25" for 0.25: the folder of a learning-curve snapshot (MANN and LMM).
+std::string snapshot_dir(double fraction);
+
 struct MannTrainReport {
-  int64_t iterations = 0;
+  int64_t iterations = 0;   // done in this call
+  int64_t total_iterations = 0;
+  double epochs = 0.0;      // total_iterations in epochs (see rollout_frames)
   double first_loss = 0.0, final_loss = 0.0, ms_per_iteration = 0.0;
   int pairs = 0;
 };

@@ -46,7 +46,9 @@ struct PhaseOptions {
 };
 
 struct PhaseReport {
-  int64_t iterations = 0;
+  int64_t iterations = 0;  // done in this call
+  int64_t total_iterations = 0;
+  double epochs = 0.0;     // total_iterations in epochs over the frames
   double first_loss = 0.0, final_loss = 0.0, ms_per_iteration = 0.0;
 };
 

@@ -14,7 +14,9 @@ namespace trajaug {
 class YamlMap;
 
 struct TrainSchedule {
-  int epochs = 30;  // passes over the shuffled items
+  // Passes over the shuffled items (fractions allowed: 0.5 is half the
+  // items' worth of batches); every dataset gets the same number.
+  double epochs = 30.0;
   // > 0: train exactly this many batches instead of `epochs` passes (one
   // budget for datasets of different sizes); the cosine schedule is then one
   // decay over the run (no warm restarts).
@@ -22,7 +24,7 @@ struct TrainSchedule {
   int batch_size = 32;
   float learning_rate = 1e-4f;
   float weight_decay = 1e-4f;  // AdamW's, decoupled
-  int restart_epochs = 10;     // cosine warm restarts: the first period, in epochs
+  double restart_epochs = 10.0;  // cosine warm restarts: the first period, in epochs
   float restart_mult = 2.0f;   // each period this much longer than the last
   int64_t checkpoint_every = 1000;  // iterations
   int log_every = 50;               // loss-log rows average this many iterations
@@ -36,9 +38,9 @@ struct TrainSchedule {
 
   // Reads the keys of kKeys from `m` (a `phases:` or `mann:` section; absent
   // keys keep `defaults`), each range-checked with an error naming the file,
-  // the key and its line: epochs [1, 2^20], iterations [0, 2^40], batch_size
-  // [1, 2^16], learning_rate [1e-12, 10], weight_decay [0, 1],
-  // restart_epochs [1, 2^20], restart_mult [1, 100], checkpoint_every
+  // the key and its line: epochs [0.001, 2^20], iterations [0, 2^40],
+  // batch_size [1, 2^16], learning_rate [1e-12, 10], weight_decay [0, 1],
+  // restart_epochs [0.001, 2^20], restart_mult [1, 100], checkpoint_every
   // [1, 2^40], log_every [1, 2^24]. Other keys are the caller's.
   static TrainSchedule from_yaml(const YamlMap& m, TrainSchedule defaults);
   // Throws Error, prefixed by `who` ("mann", "phases"), naming the key and
@@ -49,8 +51,8 @@ struct TrainSchedule {
   void validate(const std::string& who) const;
 
   // With `batches_per_epoch` batches in an epoch: the iterations of the run
-  // (`iterations`, else `epochs` epochs), the first restart period in
-  // iterations and the period multiplier (with `iterations`, one period of
+  // (`iterations`, else `epochs` epochs rounded to the nearest batch, at
+  // least one), the first restart period in iterations and the period multiplier (with `iterations`, one period of
   // the whole run), and the learning rate of step `step` (0-based).
   int64_t total_iterations(int64_t batches_per_epoch) const;
   int64_t first_period(int64_t batches_per_epoch) const;

@@ -9,6 +9,7 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <thread>
 
 #include <sys/wait.h>
 
@@ -22,6 +23,7 @@
 #include "eval/coverage.h"
 #include "commands/config.h"
 #include "commands/reproduce.h"
+#include "commands/stage_graph.h"
 #include "commands/stages.h"
 #include "commands/torch/training.h"
 #include "eval/reproduce.h"
@@ -31,6 +33,7 @@
 #include "motion/database_export.h"
 #include "motion/error.h"
 #include "motion/file_io.h"
+#include "motion/parallel.h"
 #include "motion/skeleton_profile.h"
 #include "motion/synth/synth_capture.h"
 #include "motion/tadb_io.h"
@@ -54,60 +57,37 @@ struct Dataset {
   std::string phases_key, phases_path;
 };
 
-// OUT/cache/STAGE.key holds the key a stage's outputs were made with.
-class StageCache {
- public:
-  explicit StageCache(std::string dir) : dir_(std::move(dir)) { fs::create_directories(dir_); }
-  bool fresh(const std::string& stage, const std::string& key, const std::vector<std::string>& outputs) const {
-    const std::string file = dir_ + "/" + stage + ".key";
-    if (!fs::exists(file)) return false;
-    if (read_text_file(file, 4096) != key + "\n") return false;
-    return std::all_of(outputs.begin(), outputs.end(), [](const std::string& p) { return fs::exists(p); });
+// A stage key: the FNV-1a 64 hash of the version and the parts.
+std::string stage_key(std::initializer_list<std::string> parts) {
+  std::string text = std::string("trajaug ") + TRAJAUG_VERSION;
+  for (const std::string& p : parts) text += "\n--\n" + p;
+  return fnv1a_hex(text);
+}
+
+// A training stage's record (Table1Training without the dataset), one line
+// per network: network budget iterations epochs first_loss final_loss. No
+// timings, so the file is the same bytes for any --jobs.
+void write_training_record(const std::string& path, const std::vector<Table1Training>& rows) {
+  std::string text;
+  for (const Table1Training& r : rows) {
+    text += fmt::format("{} {} {} {:.17g} {:.17g} {:.17g}\n", r.network, r.budget, r.iterations, r.epochs, r.first_loss,
+                        r.final_loss);
   }
-  void store(const std::string& stage, const std::string& key) const {
-    const std::string text = key + "\n";
-    write_file_atomic(dir_ + "/" + stage + ".key", text.data(), text.size());
+  write_file_atomic(path, text.data(), text.size());
+}
+
+std::vector<Table1Training> read_training_record(const std::string& path, const std::string& dataset, uint64_t seed) {
+  std::istringstream in(read_text_file(path, 1 << 16));
+  std::vector<Table1Training> out;
+  Table1Training r;
+  while (in >> r.network >> r.budget >> r.iterations >> r.epochs >> r.first_loss >> r.final_loss) {
+    r.dataset = dataset;
+    r.seed = seed;
+    out.push_back(r);
   }
-  void forget(const std::string& stage) const { fs::remove(dir_ + "/" + stage + ".key"); }
-
- private:
-  std::string dir_;
-};
-
-class Chain {
- public:
-  explicit Chain(const std::string& out_dir) : cache_(out_dir + "/cache") {}
-
-  // Runs `make` unless the stage's key and outputs are current. The key file
-  // is removed first and written last, so an interrupted stage reruns.
-  template <class Make>
-  void stage(const std::string& name, const std::string& key, const std::vector<std::string>& outputs, Make make) {
-    ++done_;
-    if (cache_.fresh(name, key, outputs)) {
-      spdlog::info("reproduce: {} is current (key {})", name, key);
-      return;
-    }
-    spdlog::info("reproduce: {} (key {})", name, key);
-    cache_.forget(name);
-    const auto t0 = std::chrono::steady_clock::now();
-    make();
-    for (const std::string& p : outputs) {
-      if (!fs::exists(p)) fail("reproduce: stage {} did not write {}", name, p);
-    }
-    cache_.store(name, key);
-    spdlog::info("reproduce: {} done in {:.1f} s", name,
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-
-  std::string key(std::initializer_list<std::string> parts) const {
-    std::string text = std::string("trajaug ") + TRAJAUG_VERSION;
-    for (const std::string& p : parts) text += "\n--\n" + p;
-    return fnv1a_hex(text);
-  }
-
-  StageCache cache_;
-  int done_ = 0;
-};
+  if (out.empty()) fail("reproduce: {}: no training record in the file", path);
+  return out;
+}
 
 ControlTrajectory mirrored(const ControlTrajectory& c) {
   ControlTrajectory m = c;
@@ -157,10 +137,11 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
                                                                         fs::path(config.path).parent_path().string());
   if (!o.seeds.empty()) s.seeds = o.seeds;
   s.validate();
-  for (const char* dir : {"", "/datasets", "/phases", "/models", "/eval", "/coverage", "/test_sets"}) {
+  const int jobs = o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  for (const char* dir : {"", "/datasets", "/phases", "/models", "/eval", "/coverage", "/test_sets", "/logs"}) {
     fs::create_directories(o.out + std::string(dir));
   }
-  Chain chain(o.out);
+  StageGraph graph;
   auto section = [&](const std::string& name) { return config.section_text(name); };
   const MotionMatchingOptions& mm = config.motion_matching;
   ImportOptions import_opt = config.import;
@@ -175,12 +156,11 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
         fs::is_regular_file(o.profile)
             ? "profile file " + file_hash_hex(o.profile)
             : "profile " + o.profile + " " + fnv1a_hex(SkeletonProfile::embedded_text(o.profile));
-    original.key = chain.key({"source bvh", join_hashes(files), profile_id, section("import"),
-                              section("motion_matching")});
-    chain.stage("original", original.key, {original.path}, [&] {
-      MotionDatabase db = import_bvh(files, SkeletonProfile::load(o.profile), import_opt);
-      save_with_normalisation(original.path, db, config, "reproduce: original");
-    });
+    original.key = stage_key({"source bvh", join_hashes(files), profile_id, section("import"), section("motion_matching")});
+    graph.add({"original", original.key, {original.path}, {}, [&, files] {
+                 MotionDatabase db = import_bvh(files, SkeletonProfile::load(o.profile), import_opt);
+                 save_with_normalisation(original.path, db, config, "reproduce: original");
+               }});
     if (s.source != "procedural") spdlog::warn("reproduce: --source-bvh is given, so reproduce.source '{}' is not used", s.source);
   } else if (s.source == "lmm-reference") {
     // The reference nets steered by generated controls (models/lmm_capture.h):
@@ -192,31 +172,32 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
     for (const char* f : {"decompressor.bin", "stepper.bin", "projector.bin", "features_norm.txt"}) {
       nets_files.push_back(s.lmm_reference + "/" + f);
     }
-    original.key = chain.key({"source lmm-reference", join_hashes(nets_files), lo.key_text(), section("import"),
+    original.key = stage_key({"source lmm-reference", join_hashes(nets_files), lo.key_text(), section("import"),
                               section("motion_matching")});
-    chain.stage("original", original.key, {original.path}, [&] {
-      const LmmNets nets = load_lmm_nets(s.lmm_reference);
-      MotionDatabase db = lmm_capture_database(generate_lmm_capture(nets, lafan1_skeleton(), lo), import_opt);
-      save_with_normalisation(original.path, db, config, "reproduce: original");
-    });
+    graph.add({"original", original.key, {original.path}, {}, [&, lo] {
+                 const LmmNets nets = load_lmm_nets(s.lmm_reference);
+                 MotionDatabase db = lmm_capture_database(generate_lmm_capture(nets, lafan1_skeleton(), lo), import_opt);
+                 save_with_normalisation(original.path, db, config, "reproduce: original");
+               }});
   } else {
-    original.key = chain.key({"source synth", section("synth"), section("import"), section("motion_matching")});
-    chain.stage("original", original.key, {original.path}, [&] {
-      SynthOptions so = config.synth;
-      so.threads = config.threads;
-      MotionDatabase db = capture_database(generate_capture(so), import_opt);
-      save_with_normalisation(original.path, db, config, "reproduce: original");
-    });
+    original.key = stage_key({"source synth", section("synth"), section("import"), section("motion_matching")});
+    graph.add({"original", original.key, {original.path}, {}, [&] {
+                 SynthOptions so = config.synth;
+                 so.threads = config.threads;
+                 MotionDatabase db = capture_database(generate_capture(so), import_opt);
+                 save_with_normalisation(original.path, db, config, "reproduce: original");
+               }});
   }
 
   // The recordings are 60 Hz; so must the source be where they are used.
-  const float source_fps = load_tadb(original.path).fps;
   const bool recorded_used = !s.recorded_walk.empty() || !s.recorded_run.empty();
-  if (recorded_used && std::abs(source_fps - 60.0f) > 1e-3f) {
-    fail("reproduce: the recorded steering (recorded_walk, recorded_run) runs at 60 Hz, the source database at {:g} Hz; "
-         "set import: fps: 60 or leave the recordings out",
-         source_fps);
-  }
+  auto check_recorded_rate = [recorded_used](float fps) {
+    if (recorded_used && std::abs(fps - 60.0f) > 1e-3f) {
+      fail("reproduce: the recorded steering (recorded_walk, recorded_run) runs at 60 Hz, the source database at {:g} "
+           "Hz; set import: fps: 60 or leave the recordings out",
+           fps);
+    }
+  };
 
   // --- Manual: motion matching steered by recorded human control.
   const RecordedControlOptions rco = RecordedControlOptions::for_simulation(mm.simulation);
@@ -224,172 +205,282 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
   if (!s.recorded_walk.empty()) manual_inputs.push_back(s.recorded_walk);
   if (!s.recorded_run.empty()) manual_inputs.push_back(s.recorded_run);
   Dataset manual{"Manual", "manual", "", data_dir + "/manual.tadb", "", ""};
-  manual.key = chain.key({"manual", original.key, join_hashes(manual_inputs), join_hashes(s.gamepad_logs),
+  manual.key = stage_key({"manual", original.key, join_hashes(manual_inputs), join_hashes(s.gamepad_logs),
                           fmt::format("mirror {} original {} warmup {}", s.manual_mirror, s.manual_include_original,
                                       s.warmup_frames),
                           section("motion_matching")});
-  chain.stage("manual", manual.key, {manual.path}, [&] {
-    const MotionDatabase source = load_tadb(original.path);
-    std::vector<ControlTrajectory> controls;
-    for (const std::string& f : manual_inputs) {
-      controls.push_back(split_recorded(load_recorded_control(f, rco), kRecordedTrainFraction).first);
-    }
-    for (const std::string& f : s.gamepad_logs) controls.push_back(read_control_csv(f, source.fps));
-    if (s.manual_mirror) {
-      const size_t n = controls.size();
-      for (size_t i = 0; i < n; ++i) controls.push_back(mirrored(controls[i]));
-    }
-    const MotionMatchingData data(source, mm);
-    const auto& cand = data.index->candidates();
-    // The first motion-matching candidate at or after the evaluation start frame.
-    const int want = evaluation_start_frame(source);
-    int start = static_cast<int>(cand.front());
-    for (uint32_t c : cand) {
-      if (static_cast<int>(c) >= want) {
-        start = static_cast<int>(c);
-        break;
-      }
-    }
-    MotionDatabase db;
-    for (size_t i = 0; i < controls.size(); ++i) {
-      db.append(synthesize(data, controls[i], start, s.warmup_frames, fmt::format("manual_{}", i)));
-    }
-    if (s.manual_include_original) db.append(source);
-    save_with_normalisation(manual.path, db, config, "reproduce: manual");
-  });
+  graph.add({"manual", manual.key, {manual.path}, {"original"}, [&] {
+               const MotionDatabase source = load_tadb(original.path);
+               check_recorded_rate(source.fps);
+               std::vector<ControlTrajectory> controls;
+               for (const std::string& f : manual_inputs) {
+                 controls.push_back(split_recorded(load_recorded_control(f, rco), kRecordedTrainFraction).first);
+               }
+               for (const std::string& f : s.gamepad_logs) controls.push_back(read_control_csv(f, source.fps));
+               if (s.manual_mirror) {
+                 const size_t n = controls.size();
+                 for (size_t i = 0; i < n; ++i) controls.push_back(mirrored(controls[i]));
+               }
+               const MotionMatchingData data(source, mm);
+               const auto& cand = data.index->candidates();
+               // The first motion-matching candidate at or after the evaluation start frame.
+               const int want = evaluation_start_frame(source);
+               int start = static_cast<int>(cand.front());
+               for (uint32_t c : cand) {
+                 if (static_cast<int>(c) >= want) {
+                   start = static_cast<int>(c);
+                   break;
+                 }
+               }
+               MotionDatabase db;
+               for (size_t i = 0; i < controls.size(); ++i) {
+                 db.append(synthesize(data, controls[i], start, s.warmup_frames, fmt::format("manual_{}", i)));
+               }
+               if (s.manual_include_original) db.append(source);
+               save_with_normalisation(manual.path, db, config, "reproduce: manual");
+             }});
 
   // --- TrajAug: the augment preset.
   Dataset trajaug{"TrajAug", "trajaug", "", data_dir + "/trajaug.tadb", "", ""};
-  trajaug.key = chain.key({"trajaug", original.key, section("augment"), section("controls"),
-                           section("motion_matching")});
-  chain.stage("trajaug", trajaug.key, {trajaug.path}, [&] {
-    const MotionDatabase source = load_tadb(original.path);
-    save_tadb(trajaug.path, augment_with_config(source, config).database);
-  });
+  trajaug.key = stage_key({"trajaug", original.key, section("augment"), section("controls"), section("motion_matching")});
+  graph.add({"trajaug", trajaug.key, {trajaug.path}, {"original"}, [&] {
+               const MotionDatabase source = load_tadb(original.path);
+               save_tadb(trajaug.path, augment_with_config(source, config).database);
+             }});
 
   std::vector<Dataset> datasets = {original, manual, trajaug};
   const bool want_mann = std::count(s.controllers.begin(), s.controllers.end(), "mann") > 0;
   const bool want_lmm = std::count(s.controllers.begin(), s.controllers.end(), "lmm") > 0;
+  const std::vector<double>& fractions = s.budget_fractions;  // ascending, ending at 1
+  const std::string fractions_text = fmt::format("budget fractions {}", fmt::join(fractions, " "));
 
   // --- Phases (for MANN).
   for (Dataset& d : datasets) {
     if (!want_mann) break;
     d.phases_path = o.out + "/phases/" + d.id + ".tadb";
     // Training bytes depend on the LibTorch thread count (DESIGN.md), so it is part of the key.
-    d.phases_key = chain.key({"phases", d.key, section("phases"), fmt::format("threads {}", config.train_threads)});
-    chain.stage("phases_" + d.id, d.phases_key, {d.phases_path}, [&] {
-      const std::string work = o.out + "/phases/" + d.id + ".pae";
-      fs::remove_all(work);
-      write_phases(PhasesArgs{d.path, d.phases_path, work, false}, config);
-    });
+    d.phases_key = stage_key({"phases", d.key, section("phases"), fmt::format("threads {}", config.train_threads)});
+    const std::string record = o.out + "/phases/" + d.id + ".training.txt";
+    graph.add({"phases_" + d.id, d.phases_key, {d.phases_path, record}, {d.id}, [&, d, record] {
+                 const std::string work = o.out + "/phases/" + d.id + ".pae";
+                 fs::remove_all(work);
+                 const PhaseReport r = write_phases(PhasesArgs{d.path, d.phases_path, work, false}, config);
+                 write_training_record(record, {{"", "phases", 0, 1.0, r.total_iterations, r.epochs, r.first_loss,
+                                                 r.final_loss}});
+               }});
   }
 
-  // --- Training, per dataset and seed.
-  auto model_dir = [&](const Dataset& d, uint64_t seed, const std::string& c) {
-    return fmt::format("{}/models/{}/seed{}/{}", o.out, d.id, seed, c);
+  // --- Training, per dataset and seed. The LMM at budget fraction f < 1 is
+  // its own stage (OUT/models/D/seedS/lmm_pF): the decompressor continues the
+  // previous fraction's checkpoint, and the stepper and projector train
+  // afresh for f of their iterations on its latents (they learn the latent
+  // space the compressor made). MANN writes its snapshots while it trains.
+  auto model_dir = [&](const Dataset& d, uint64_t seed, const std::string& c, double f) {
+    std::string dir = fmt::format("{}/models/{}/seed{}/{}", o.out, d.id, seed, c);
+    if (f < 1.0) dir += c == "lmm" ? "_" + snapshot_dir(f) : "/" + snapshot_dir(f);
+    return dir;
   };
+  const std::string record_name = "training.txt";
   for (const Dataset& d : datasets) {
     for (uint64_t seed : s.seeds) {
       if (want_mann) {
-        const std::string dir = model_dir(d, seed, "mann");
-        chain.stage(fmt::format("mann_{}_seed{}", d.id, seed),
-                    chain.key({"mann", d.phases_key, section("mann"),
-                               fmt::format("seed {} threads {}", seed, config.train_threads)}),
-                    {dir + "/mann.bin"}, [&] {
-                      fs::remove_all(dir);
-                      fs::create_directories(dir);
-                      train_mann_files(TrainArgs{d.phases_path, dir, false, {}}, config, seed);
-                    });
+        const std::string dir = model_dir(d, seed, "mann", 1.0);
+        std::vector<std::string> outputs = {dir + "/mann.bin", dir + "/" + record_name};
+        for (double f : fractions) {
+          if (f < 1.0) outputs.push_back(model_dir(d, seed, "mann", f) + "/mann.bin");
+        }
+        graph.add({fmt::format("mann_{}_seed{}", d.id, seed),
+                   stage_key({"mann", d.phases_key, section("mann"),
+                              fmt::format("seed {} threads {}", seed, config.train_threads), fractions_text}),
+                   outputs, {"phases_" + d.id}, [&, d, seed, dir] {
+                     fs::remove_all(dir);
+                     fs::create_directories(dir);
+                     Config c = config;
+                     c.mann.snapshot_fractions.assign(fractions.begin(), fractions.end() - 1);
+                     const MannTrainReport r = train_mann_files(TrainArgs{d.phases_path, dir, false, {}}, c, seed);
+                     // The snapshots' losses are in mann_loss.csv; the record has the full run's.
+                     const std::vector<Table1Training> rows = {
+                         {"", "mann", seed, 1.0, r.total_iterations, r.epochs, r.first_loss, r.final_loss}};
+                     write_training_record(dir + "/" + record_name, rows);
+                   }});
       }
       if (want_lmm) {
-        const std::string dir = model_dir(d, seed, "lmm");
-        chain.stage(fmt::format("lmm_{}_seed{}", d.id, seed),
-                    chain.key({"lmm", d.key, section("lmm"),
-                               fmt::format("seed {} threads {}", seed, config.train_threads)}),
-                    {dir + "/decompressor.bin", dir + "/stepper.bin", dir + "/projector.bin"}, [&] {
-                      fs::remove_all(dir);
-                      fs::create_directories(dir);
-                      train_lmm_files(TrainArgs{d.path, dir, false, {}}, config, seed);
-                    });
+        std::string previous_stage, previous_dir;
+        for (double f : fractions) {
+          const std::string dir = model_dir(d, seed, "lmm", f);
+          const std::string name = fmt::format("lmm_{}_seed{}", d.id, seed) + (f < 1.0 ? "_" + snapshot_dir(f) : "");
+          std::vector<std::string> after = {d.id};
+          if (!previous_stage.empty()) after.push_back(previous_stage);
+          graph.add({name,
+                     stage_key({"lmm", d.key, section("lmm"), fmt::format("seed {} threads {}", seed, config.train_threads),
+                                fractions.size() > 1 ? fmt::format("budget {} after {}", f, previous_stage) : ""}),
+                     {dir + "/decompressor.bin", dir + "/stepper.bin", dir + "/projector.bin", dir + "/" + record_name},
+                     after, [&, d, seed, f, dir, previous_dir] {
+                       fs::remove_all(dir);
+                       fs::create_directories(dir);
+                       if (!previous_dir.empty()) fs::copy_file(previous_dir + "/decompressor.ckpt", dir + "/decompressor.ckpt");
+                       Config c = config;
+                       for (int64_t& n : c.lmm.iterations) n = std::max<int64_t>(1, std::llround(f * static_cast<double>(n)));
+                       const auto reports = train_lmm_files(TrainArgs{d.path, dir, previous_dir.empty() ? false : true, {}},
+                                                            c, seed);
+                       const double frames = static_cast<double>(load_tadb(d.path).num_frames);
+                       std::vector<Table1Training> rows;
+                       for (const LmmTrainReport& r : reports) {
+                         const int64_t n = c.lmm.iterations[static_cast<int>(r.network)];
+                         rows.push_back({"", lmm_network_name(r.network), seed, f, n, n * c.lmm.batch_size / frames,
+                                         r.first_loss, r.final_loss});
+                       }
+                       write_training_record(dir + "/" + record_name, rows);
+                     }});
+          previous_stage = name;
+          previous_dir = dir;
+        }
       }
     }
   }
 
-  // --- Test sets, at the source's rate (the recordings are 60 Hz: checked above).
+  StageGraphOptions go;
+  go.jobs = jobs;
+  go.cache_dir = o.out + "/cache";
+  go.log_dir = o.out + "/logs";
+  spdlog::info("reproduce: {} stages, up to {} at a time (--jobs)", graph.stages().size(), jobs);
+  graph.run(go);
+
+  // --- Test sets, at the source's rate.
+  const MotionDatabase source = load_tadb(original.path);
+  check_recorded_rate(source.fps);
   std::vector<TestSet> sets;
   for (const std::string& name : s.test_sets) {  // a user set FILE.csv is named by its file stem
     const std::string recording = name == "recorded-walk" ? s.recorded_walk : name == "recorded-run" ? s.recorded_run : "";
-    sets.push_back(choose_test_set(config, name, recording, source_fps));
+    sets.push_back(choose_test_set(config, name, recording, source.fps));
     write_controls_csv(o.out + "/test_sets/" + sets.back().name + ".csv", sets.back().controls);
     write_test_turns_csv(o.out + "/test_sets/" + sets.back().name + ".turns.csv", sets.back());
   }
 
-  // --- Evaluation and the table.
+  // --- Evaluation and the table: every (dataset, controller, seed, budget)
+  // is one job of the pool; each writes its own files and table slots, so
+  // the bytes do not depend on the thread count.
   Table1 t;
   t.preset = config.path;
   t.config_hash = fnv1a_hex(read_text_file(config.path, 1 << 24));
   t.version = TRAJAUG_VERSION;
   t.seeds = s.seeds;
   t.controllers = s.controllers;
+  t.budget_fractions = fractions;
   t.test_sets.clear();
   for (const TestSet& set : sets) t.test_sets.push_back(set.name);  // a user set's file stem
-  const MotionDatabase source = load_tadb(original.path);
   const Pose start = evaluation_start_pose(source);
   std::vector<std::vector<Vec3>> simulation_paths;  // the follow gate's reference, per set
   for (const TestSet& set : sets) simulation_paths.push_back(simulation_root_path(set, mm.simulation, start));
   const MannControllerOptions& mann_runtime = config.mann_controller;
-  CoverageOptions co;
-  co.samples = s.coverage_samples;
+  std::vector<MotionDatabase> dbs;
+  std::vector<MotionEnvelope> envelopes;  // the follow gate's pose range: each dataset's
   for (const Dataset& d : datasets) {
     t.datasets.push_back(d.title);
-    const MotionDatabase db = load_tadb(d.path);
-    const CoverageResult cov = database_coverage(db, co, d.id);
-    write_coverage_paths_csv(o.out + "/coverage/" + d.id + ".coverage_paths.csv", cov);
-    write_coverage_density_csv(o.out + "/coverage/" + d.id + ".coverage_density.csv", cov);
-    t.dataset_info.push_back({d.title, db.num_frames, cov.std, cov.std_max_normalised, foot_skating(db).metres_per_frame_30hz});
-    spdlog::info("reproduce: {}: {} frames, coverage std {:.3f}", d.title, db.num_frames, cov.std);
-
-    const MotionEnvelope envelope = MotionEnvelope::of(db);  // the follow gate's pose range: this dataset's
+    dbs.push_back(load_tadb(d.path));
+    envelopes.push_back(MotionEnvelope::of(dbs.back()));
+  }
+  struct EvalJob {
+    size_t dataset;
+    std::string controller;
+    uint64_t seed;
+    double budget;
+  };
+  std::vector<EvalJob> eval_jobs;
+  for (size_t di = 0; di < datasets.size(); ++di) {
     for (const std::string& c : s.controllers) {
       const std::vector<uint64_t> seeds = c == "mm" ? std::vector<uint64_t>{s.seeds.front()} : s.seeds;
       for (uint64_t seed : seeds) {
-        const std::string dir = c == "mm" ? std::string() : model_dir(d, seed, c);
-        EvalController ctl(c, dir, source, db, mm, mann_runtime);
-        for (size_t si = 0; si < sets.size(); ++si) {
-          const TestSet& set = sets[si];
-          Table1Run run;
-          run.dataset = d.title;
-          run.controller = c;
-          run.test_set = set.name;
-          run.seed = seed;
-          const std::string stem = fmt::format("{}/eval/{}.{}.seed{}.{}", o.out, d.id, c, seed, set.name);
-          fs::remove(stem + ".path.csv");  // no stale output of an earlier run survives a failed one
-          fs::remove(stem + ".json");
-          ControllerRecording rec;
-          try {
-            rec = run_controller(ctl.get(), source.skeleton, start, set);
-            run.score = score_run(rec, source.skeleton, set, FollowReference{simulation_paths[si], mm.simulation, envelope, {}});
-            run.ok = true;
-          } catch (const Error& e) {
-            run.error = e.what();
-            spdlog::warn("reproduce: eval {} {} seed {} {}: {}", d.title, c, seed, set.name, e.what());
-          }
-          if (run.ok) {
-            const std::string path_csv = root_path_csv(rec);
-            write_file_atomic(stem + ".path.csv", path_csv.data(), path_csv.size());
-            const std::string json = score_json(run.score) + "\n";
-            write_file_atomic(stem + ".json", json.data(), json.size());
-            if (s.write_bvh) {
-              const std::string bvh_dir = o.out + "/eval_bvh";
-              fs::create_directories(bvh_dir);
-              export_database_bvh(recording_database(rec, source, fs::path(stem).filename().string()), bvh_dir);
-            }
-            spdlog::info("reproduce: eval {} {} seed {} {}: FS {:.4f} m/frame@30Hz, R {:.3f} s ({}/{} turns), {}", d.title,
-                         c, seed, set.name, run.score.foot_skating.metres_per_frame_30hz,
-                         run.score.responsiveness.mean_delay_s, run.score.responsiveness.completed,
-                         run.score.responsiveness.turns, run.score.follow.verdict);
-          }
-          t.runs.push_back(std::move(run));
+        for (double f : fractions) {
+          if (c == "mm" && f < 1.0) continue;  // nothing trained
+          eval_jobs.push_back({di, c, seed, f});
+        }
+      }
+    }
+  }
+  const size_t nd = datasets.size();
+  std::vector<CoverageResult> coverage(nd);
+  std::vector<std::vector<Table1Run>> job_runs(eval_jobs.size());
+  CoverageOptions co;
+  co.samples = s.coverage_samples;
+  parallel_for(nd + eval_jobs.size(), config.threads, [&](size_t i) {
+    if (i < nd) {
+      coverage[i] = database_coverage(dbs[i], co, datasets[i].id);
+      return;
+    }
+    const EvalJob& job = eval_jobs[i - nd];
+    const Dataset& d = datasets[job.dataset];
+    const std::string c = job.controller;
+    const std::string dir = c == "mm" ? std::string() : model_dir(d, job.seed, c, job.budget);
+    EvalController ctl(c, dir, source, dbs[job.dataset], mm, mann_runtime);
+    for (size_t si = 0; si < sets.size(); ++si) {
+      const TestSet& set = sets[si];
+      Table1Run run;
+      run.dataset = d.title;
+      run.controller = c;
+      run.test_set = set.name;
+      run.seed = job.seed;
+      run.budget = job.budget;
+      const std::string budget_part = job.budget < 1.0 ? "." + snapshot_dir(job.budget) : "";
+      const std::string stem = fmt::format("{}/eval/{}.{}.seed{}{}.{}", o.out, d.id, c, job.seed, budget_part, set.name);
+      fs::remove(stem + ".path.csv");  // no stale output of an earlier run survives a failed one
+      fs::remove(stem + ".json");
+      ControllerRecording rec;
+      try {
+        rec = run_controller(ctl.get(), source.skeleton, start, set);
+        run.score = score_run(rec, source.skeleton, set,
+                              FollowReference{simulation_paths[si], mm.simulation, envelopes[job.dataset], {}});
+        run.ok = true;
+      } catch (const Error& e) {
+        run.error = e.what();
+        spdlog::warn("reproduce: eval {} {} seed {}{} {}: {}", d.title, c, job.seed, budget_part, set.name, e.what());
+      }
+      if (run.ok) {
+        const std::string path_csv = root_path_csv(rec);
+        write_file_atomic(stem + ".path.csv", path_csv.data(), path_csv.size());
+        const std::string json = score_json(run.score) + "\n";
+        write_file_atomic(stem + ".json", json.data(), json.size());
+        if (s.write_bvh && job.budget == 1.0) {
+          const std::string bvh_dir = o.out + "/eval_bvh";
+          fs::create_directories(bvh_dir);
+          export_database_bvh(recording_database(rec, source, fs::path(stem).filename().string()), bvh_dir);
+        }
+        spdlog::info("reproduce: eval {} {} seed {}{} {}: FS {:.4f} m/frame@30Hz, R {:.3f} s ({}/{} turns), {}", d.title,
+                     c, job.seed, budget_part, set.name, run.score.foot_skating.metres_per_frame_30hz,
+                     run.score.responsiveness.mean_delay_s, run.score.responsiveness.completed,
+                     run.score.responsiveness.turns, run.score.follow.verdict);
+      }
+      job_runs[i - nd].push_back(std::move(run));
+    }
+  });
+  for (size_t di = 0; di < nd; ++di) {
+    const Dataset& d = datasets[di];
+    const CoverageResult& cov = coverage[di];
+    write_coverage_paths_csv(o.out + "/coverage/" + d.id + ".coverage_paths.csv", cov);
+    write_coverage_density_csv(o.out + "/coverage/" + d.id + ".coverage_density.csv", cov);
+    t.dataset_info.push_back({d.title, dbs[di].num_frames, cov.std, cov.std_max_normalised,
+                              foot_skating(dbs[di]).metres_per_frame_30hz});
+    spdlog::info("reproduce: {}: {} frames, coverage std {:.3f}", d.title, dbs[di].num_frames, cov.std);
+  }
+  for (std::vector<Table1Run>& runs : job_runs) {
+    for (Table1Run& r : runs) t.runs.push_back(std::move(r));
+  }
+  // What each training stage did.
+  for (const Dataset& d : datasets) {
+    if (want_mann) {
+      for (Table1Training r : read_training_record(o.out + "/phases/" + d.id + ".training.txt", d.title, config.phases.seed)) {
+        t.training.push_back(r);
+      }
+    }
+    for (uint64_t seed : s.seeds) {
+      if (want_mann) {
+        for (const Table1Training& r : read_training_record(model_dir(d, seed, "mann", 1.0) + "/" + record_name, d.title, seed)) {
+          t.training.push_back(r);
+        }
+      }
+      for (double f : want_lmm ? fractions : std::vector<double>{}) {
+        for (const Table1Training& r : read_training_record(model_dir(d, seed, "lmm", f) + "/" + record_name, d.title, seed)) {
+          t.training.push_back(r);
         }
       }
     }

@@ -463,20 +463,65 @@ TEST(CliPipeline, TestSetsAndEvalOfMotionMatching) {
   EXPECT_NE(m.output.find("--db"), std::string::npos) << m.output;
 }
 
-// The tiny preset runs the whole chain: every cell of Table 1 is finite; a
-// rerun finds every stage current, and a change to the MANN section redoes the
-// MANN training only.
+// The tiny preset runs the whole chain: every cell of Table 1 is finite; the
+// learning curve (every net also after half its budget) is in the table; two
+// jobs and one give the same bytes; a rerun finds every stage current, and a
+// change to the MANN section redoes the MANN training only.
 TEST(CliPipeline, ReproduceWithTheTinyPreset) {
   const std::string dir = temp_dir("reproduce");
   const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
-  const CliRun r = run("--config " + cfg + " reproduce --out " + dir + "/out --no-figures");
+  const CliRun r = run("--config " + cfg + " reproduce --out " + dir + "/out --no-figures --jobs 2");
 #ifdef TRAJAUG_HAVE_TORCH
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(r.output.find("some cells have no score"), std::string::npos) << r.output;
   for (const char* f : {"table1.md", "table1.csv", "table1.json", "datasets/manual.tadb", "datasets/trajaug.tadb",
                         "phases/trajaug.tadb", "models/trajaug/seed1/mann/mann.bin", "models/manual/seed1/lmm/stepper.bin",
-                        "coverage/manual.coverage_density.csv", "test_sets/walk.turns.csv"}) {
+                        "models/trajaug/seed1/mann/p50/mann.bin", "models/manual/seed1/lmm_p50/stepper.bin",
+                        "eval/original.lmm.seed1.p50.walk.json", "eval/trajaug.mann.seed1.p50.run.json",
+                        "coverage/manual.coverage_density.csv", "test_sets/walk.turns.csv", "logs/mann_trajaug_seed1.log"}) {
     EXPECT_TRUE(std::filesystem::exists(dir + "/out/" + f)) << f;
+  }
+  // Both stages ran at once at some point, and each running stage's lines
+  // reach the terminal under its name.
+  {
+    bool two = false;  // a log line "...; running: A, B)"
+    std::stringstream lines(r.output);
+    for (std::string line; std::getline(lines, line);) {
+      const size_t at = line.find("; running: ");
+      two = two || (at != std::string::npos && line.find(", ", at) != std::string::npos);
+    }
+    EXPECT_TRUE(two) << r.output;
+  }
+  EXPECT_NE(r.output.find("[phases_trajaug] "), std::string::npos) << r.output;
+  {
+    const std::string json = read_all(dir + "/out/table1.json");
+    EXPECT_NE(json.find("\"budget_fractions\": [0.5, 1]"), std::string::npos);
+    EXPECT_NE(json.find("\"budget\": 0.5, \"runs\": 1"), std::string::npos);  // a curve point
+    EXPECT_NE(json.find("\"network\": \"stepper\", \"seed\": 1, \"budget\": 0.5, \"iterations\": 150"),
+              std::string::npos);
+    EXPECT_NE(json.find("\"network\": \"mann\", \"seed\": 1, \"budget\": 1, \"iterations\": "), std::string::npos);
+    EXPECT_NE(read_all(dir + "/out/table1.md").find("## Learning curves"), std::string::npos);
+  }
+  // One job: the same bytes in every file (the table's wall time aside).
+  const CliRun one = run("--config " + cfg + " --log-level warn reproduce --out " + dir + "/one --no-figures --jobs 1");
+  ASSERT_EQ(one.code, 0) << one.output;
+  {
+    int compared = 0;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(dir + "/out")) {
+      if (!e.is_regular_file()) continue;
+      const std::string rel = std::filesystem::relative(e.path(), dir + "/out").string();
+      if (rel.rfind("logs/", 0) == 0 || rel == "table1.md" || rel == "table1.json") continue;
+      ASSERT_TRUE(std::filesystem::exists(dir + "/one/" + rel)) << rel;
+      EXPECT_EQ(read_all(e.path().string()), read_all(dir + "/one/" + rel)) << rel << " differs between --jobs 2 and 1";
+      ++compared;
+    }
+    EXPECT_GT(compared, 150);
+    auto without_wall = [](std::string json) {
+      const size_t at = json.find("\"wall_s\": ");
+      return json.erase(at, json.find(',', at) - at);
+    };
+    EXPECT_EQ(without_wall(read_all(dir + "/out/table1.json")), without_wall(read_all(dir + "/one/table1.json")));
+    std::filesystem::remove_all(dir + "/one");
   }
   // Every cell of the CSV has a finite foot skating and responsiveness mean.
   std::ifstream csv(dir + "/out/table1.csv");
@@ -516,9 +561,9 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
   EXPECT_EQ(again.output.find(" done in "), std::string::npos) << again.output;
   // A changed MANN section: MANN retrains, the data, phases and LMM are current.
   std::string text = read_all(cfg);
-  const std::string from = "  iterations: 300\n  restart_epochs: 6\n";
+  const std::string from = "  epochs: 3\n  restart_epochs: 3\n";
   ASSERT_NE(text.find(from), std::string::npos);
-  text.replace(text.find(from), from.size(), "  iterations: 200\n  restart_epochs: 6\n");
+  text.replace(text.find(from), from.size(), "  epochs: 2\n  restart_epochs: 2\n");
   const std::string data = std::string(TRAJAUG_SOURCE_DIR) + "/data/";
   for (size_t p; (p = text.find("../data/")) != std::string::npos;) text.replace(p, 8, data);
   std::ofstream(dir + "/changed.yaml") << text;

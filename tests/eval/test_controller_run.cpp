@@ -161,7 +161,7 @@ TEST(Table1, MeanAndStdOverSeedsInEveryFormat) {
   const std::string csv = table1_csv(t);
   EXPECT_NE(csv.find("Original,mann,walk,2,0,0.011,"), std::string::npos) << csv;
   const std::string json = table1_json(t);
-  EXPECT_NE(json.find("\"format_version\": 2"), std::string::npos);
+  EXPECT_NE(json.find("\"format_version\": 3"), std::string::npos);
   EXPECT_NE(json.find("\"seeds\": [1, 2]"), std::string::npos);
   // A failed run leaves its cell short, is listed, and the table is incomplete.
   t.runs[3].ok = false;
@@ -217,15 +217,64 @@ TEST(Table1, DistanceAndDatasetTablesCarryTheirNumbers) {
   EXPECT_NE(table1_csv(t).find("TrajAug,mann,walk,2,0,0.01,0,0.5,0,4,1,2,0,40,24,"), std::string::npos) << table1_csv(t);
 }
 
+// The learning curve: runs after a fraction of the budget have their own
+// cells (the table's are the full budget's), a curve row in table1.md and
+// points in table1.json; the training records are listed in both.
+TEST(Table1, BudgetFractionsHaveTheirOwnCellsCurvesAndTrainingRecords) {
+  Table1 t;
+  t.seeds = {1};
+  t.datasets = {"Original"};
+  t.controllers = {"mann", "mm"};
+  t.test_sets = {"walk", "run"};
+  t.budget_fractions = {0.5, 1.0};
+  for (double b : {0.5, 1.0}) {
+    for (const char* s : {"walk", "run"}) {
+      Table1Run r = scored("Original", "mann", s, 1, b == 1.0 ? 0.010 : 0.030, b == 1.0 ? 0.4 : 0.8);
+      r.budget = b;
+      t.runs.push_back(r);
+    }
+  }
+  t.runs.push_back(scored("Original", "mm", "walk", 1, 0.005, 0.3));
+  t.runs.push_back(scored("Original", "mm", "run", 1, 0.005, 0.3));
+  t.training.push_back({"Original", "mann", 1, 1.0, 1200, 2.0, 0.9, 0.25});
+  ASSERT_EQ(t.cell("Original", "mann", "walk").size(), 1u);
+  EXPECT_EQ(t.cell("Original", "mann", "walk")[0]->budget, 1.0);
+  EXPECT_EQ(t.cell("Original", "mann", "walk", 0.5)[0]->score.foot_skating.metres_per_frame_30hz, 0.030);
+  EXPECT_TRUE(t.complete());
+  const std::string md = table1_markdown(t);
+  EXPECT_NE(md.find("| Original | 0.0100 | 0.0100 | 0.400 | 0.400 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| mann | Original | 0.0300 / 0.800, 2/2 | 0.0100 / 0.400, 2/2 |"), std::string::npos) << md;
+  EXPECT_EQ(md.find("| mm | Original | 0.0050 /"), std::string::npos) << md;  // nothing trained, no curve
+  EXPECT_NE(md.find("| Original | mann | 1 | 100% | 1200 | 2 | 0.9 → 0.25 |"), std::string::npos) << md;
+  const std::string json = table1_json(t);
+  EXPECT_NE(json.find("\"budget_fractions\": [0.5, 1]"), std::string::npos) << json;
+  EXPECT_NE(json.find("{\"dataset\": \"Original\", \"controller\": \"mann\", \"test_set\": \"run\", \"budget\": 0.5, "
+                      "\"runs\": 1, \"runs_following\": 1, \"foot_skating\": {\"mean\": 0.03"),
+            std::string::npos)
+      << json;
+  EXPECT_NE(json.find("\"network\": \"mann\", \"seed\": 1, \"budget\": 1, \"iterations\": 1200, \"epochs\": 2"),
+            std::string::npos)
+      << json;
+}
+
 TEST(ReproduceSettings, ValidatesAndResolvesPathsAgainstTheConfig) {
   const YamlMap ok = YamlMap::load_string("recorded_walk: ../data/w.bin\nseeds: [3, 4]\ncontrollers: [lmm]\n", "t.yaml");
   const ReproduceSettings s = ReproduceSettings::from_yaml(ok, "/x/configs");
   EXPECT_EQ(s.recorded_walk, "/x/data/w.bin");
   EXPECT_EQ(s.seeds, (std::vector<uint64_t>{3, 4}));
+  EXPECT_EQ(s.budget_fractions, (std::vector<double>{0.25, 0.5, 1.0}));
+  EXPECT_EQ(ReproduceSettings::from_yaml(YamlMap::load_string("recorded_walk: w.bin\nbudget_fractions: [0.5, 1]\n", "t.yaml"),
+                                         "/x")
+                .budget_fractions,
+            (std::vector<double>{0.5, 1.0}));
   for (const char* bad : {"recorded_walk: a.bin\ncontrollers: [pfnn]\n", "recorded_walk: a.bin\ntest_sets: [jog]\n",
                           "test_sets: [recorded-run]\nrecorded_walk: a.bin\n", "seeds: [one]\nrecorded_walk: a.bin\n",
                           "controllers: [mann]\n", "recorded_walk: a.bin\nsped: 3\n", "recorded_walk: a.bin\nseeds: [2, 2]\n",
-                          "recorded_walk: a.bin\ntest_sets: [walk, walk]\n"}) {
+                          "recorded_walk: a.bin\ntest_sets: [walk, walk]\n",
+                          "recorded_walk: a.bin\nbudget_fractions: [0.5]\n",
+                          "recorded_walk: a.bin\nbudget_fractions: [0.5, 0.25, 1]\n",
+                          "recorded_walk: a.bin\nbudget_fractions: [0, 1]\n",
+                          "recorded_walk: a.bin\nbudget_fractions: [half, 1]\n"}) {
     EXPECT_THROW(ReproduceSettings::from_yaml(YamlMap::load_string(bad, "t.yaml"), "/x"), Error) << bad;
   }
   EXPECT_EQ(fnv1a_hex(""), "cbf29ce484222325");  // FNV-1a 64 offset basis

@@ -348,5 +348,33 @@ TEST(Mann, ResumeGivesTheSameBytes) {
   std::filesystem::remove_all(b);
 }
 
+// The learning-curve snapshot after half of a 2-epoch run is the net of a
+// 1-epoch run (the schedule's restart period does not depend on the run's
+// length here); an epoch is as many predictions as pairs, so with rollouts of
+// K frames it is pairs / (batch K) iterations.
+TEST(Mann, TheHalfBudgetSnapshotIsTheNetAfterHalfTheUpdates) {
+  const MotionDatabase& db = phased();
+  const std::string a = temp_dir("sa"), b = temp_dir("sb");
+  MannTrainOptions two = small_options(2);
+  two.snapshot_fractions = {0.5};
+  const MannTrainReport r = train_mann(db, two, a, false);
+  train_mann(db, small_options(1), b, false);
+  ASSERT_TRUE(std::filesystem::exists(a + "/" + snapshot_dir(0.5) + "/mann.bin"));
+  EXPECT_EQ(snapshot_dir(0.5), "p50");
+  EXPECT_EQ(snapshot_dir(0.25), "p25");
+  const auto bytes = [](const std::string& f) { return read_binary_file(f, int64_t{1} << 30); };
+  EXPECT_TRUE(bytes(a + "/p50/mann.bin") == bytes(b + "/mann.bin"));
+  EXPECT_FALSE(bytes(a + "/p50/mann.bin") == bytes(a + "/mann.bin"));
+  const int K = two.rollout_frames;
+  ASSERT_GT(K, 1);
+  EXPECT_EQ(r.total_iterations, 2 * (r.pairs / (two.schedule.batch_size * K)));
+  EXPECT_DOUBLE_EQ(r.epochs, 2.0);
+  MannTrainOptions bad = small_options(1);
+  bad.snapshot_fractions = {1.0};
+  EXPECT_THROW(bad.validate(), Error);
+  std::filesystem::remove_all(a);
+  std::filesystem::remove_all(b);
+}
+
 }  // namespace
 }  // namespace trajaug

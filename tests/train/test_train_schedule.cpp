@@ -148,6 +148,26 @@ TEST(TrainSchedule, EpochsWithWarmRestartsOrOneDecayOverAnIterationBudget) {
   EXPECT_LT(s.learning_rate_at(39, per_epoch), 1e-5f);
 }
 
+// Fractional epochs: the nearest whole batch, at least one; the same rule for
+// the restart period.
+TEST(TrainSchedule, FractionalEpochsRoundToWholeBatches) {
+  TrainSchedule s;
+  s.epochs = 0.5;
+  s.restart_epochs = 0.25;
+  EXPECT_EQ(s.total_iterations(7), 4);  // 3.5 -> 4
+  EXPECT_EQ(s.first_period(7), 2);      // 1.75 -> 2
+  EXPECT_EQ(s.total_iterations(1000), 500);
+  s.epochs = 0.001;
+  EXPECT_EQ(s.total_iterations(7), 1);
+  s.validate("mann");
+  s.epochs = 0.0005;
+  EXPECT_THROW(s.validate("mann"), Error);
+  const YamlMap m = YamlMap::load_string("epochs: 1.5\nrestart_epochs: 1.5\n", "t.yaml");
+  const TrainSchedule r = TrainSchedule::from_yaml(m, TrainSchedule{});
+  EXPECT_EQ(r.epochs, 1.5);
+  EXPECT_EQ(r.restart_epochs, 1.5);
+}
+
 // The signatures that key the resume checks and the stage cache, as the
 // options gave them before the shared block (recorded from that build).
 TEST(TrainSchedule, SignaturesAreThoseOfTheOptionsBeforeTheSharedBlock) {

@@ -108,7 +108,9 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   }
   const Tensor start_pair = torch::tensor(starts, torch::kInt64);
   EpochOrder order(static_cast<int64_t>(starts.size()), B, o.seed, 2000);  // epoch e: a shuffle seeded by (seed, 2000 + e)
-  const int64_t per_epoch = order.batches_per_epoch();
+  // An epoch: as many predictions as pairs (MannTrainOptions::rollout_frames).
+  const int64_t per_epoch =
+      K == 1 ? order.batches_per_epoch() : std::max<int64_t>(1, static_cast<int64_t>(data.size()) / (int64_t{B} * K));
   TrainLoopSpec spec;
   spec.name = "mann";
   spec.label = "mann";
@@ -156,7 +158,22 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
     const Tensor bl = (len - bone_len).abs().mean();
     return torch::stack({(yp - yt).abs().mean(), fs_w * fs, bl_w * bl});
   };
+  // Learning-curve snapshots, taken before the update of their step.
+  std::vector<std::pair<int64_t, std::string>> snapshots;
+  for (double f : o.snapshot_fractions) {
+    snapshots.emplace_back(std::llround(f * static_cast<double>(spec.iterations)), snapshot_dir(f));
+  }
+  auto write_net = [&](const std::string& dir) {
+    std::filesystem::create_directories(dir);
+    mann->eval();
+    mann->export_weights(net);
+    write_mann(dir + "/mann.bin", net);
+    mann->train();
+  };
   spec.step = [&](Random&, int64_t step) {
+    for (const auto& [at, dir] : snapshots) {
+      if (at == step) write_net(out_dir + "/" + dir);
+    }
     torch::manual_seed(mix_seed(o.seed, 1000000 + static_cast<uint64_t>(step)));  // dropout masks from the step
     const Tensor first =
         start_pair.index_select(0, torch::from_blob(const_cast<int64_t*>(order.batch(step)), {B}, torch::kInt64));
@@ -179,11 +196,11 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
                l.x_size(), l.g_size(), l.y_size(), o.experts, spec.iterations,
                static_cast<double>(spec.iterations) / per_epoch, per_epoch);
   const TrainLoopResult r = run_train_loop(spec, out_dir, resume);
-  mann->eval();
-  mann->export_weights(net);
-  write_mann(out_dir + "/mann.bin", net);
+  write_net(out_dir);
   MannTrainReport rep;
   rep.iterations = r.iterations;
+  rep.total_iterations = spec.iterations;
+  rep.epochs = static_cast<double>(spec.iterations) / static_cast<double>(per_epoch);
   rep.first_loss = r.first_loss;
   rep.final_loss = r.final_loss;
   rep.ms_per_iteration = r.ms_per_iteration;

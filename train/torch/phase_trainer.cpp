@@ -149,6 +149,8 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   db.validate();
   PhaseReport rep;
   rep.iterations = r.iterations;
+  rep.total_iterations = spec.iterations;
+  rep.epochs = static_cast<double>(spec.iterations) / static_cast<double>(per_epoch);
   rep.first_loss = r.first_loss;
   rep.final_loss = r.final_loss;
   rep.ms_per_iteration = r.ms_per_iteration;

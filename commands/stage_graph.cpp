@@ -1,0 +1,260 @@
+#include "commands/stage_graph.h"
+
+#include <algorithm>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <thread>
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fmt/format.h>
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "motion/error.h"
+#include "motion/file_io.h"
+
+namespace trajaug {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool safe_name(const std::string& n) {
+  if (n.empty() || n.size() > 200 || n == "." || n == "..") return false;
+  return std::all_of(n.begin(), n.end(), [](char c) {
+    return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
+           c == '.';
+  });
+}
+
+bool fresh(const std::string& key_file, const StageSpec& s) {
+  if (!fs::exists(key_file)) return false;
+  if (read_text_file(key_file, 4096) != s.key + "\n") return false;
+  return std::all_of(s.outputs.begin(), s.outputs.end(), [](const std::string& p) { return fs::exists(p); });
+}
+
+std::string missing_output(const StageSpec& s) {
+  for (const std::string& p : s.outputs) {
+    if (!fs::exists(p)) return p;
+  }
+  return {};
+}
+
+// The child: the stage's output goes to its log, its exit status says whether
+// it succeeded. Never returns.
+[[noreturn]] void run_child(const StageSpec& s, const std::string& log) {
+  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) _exit(3);
+  ::dup2(fd, STDOUT_FILENO);
+  ::dup2(fd, STDERR_FILENO);
+  ::close(fd);
+  // Plain lines into the file (the parent's logger may colour for a tty).
+  const auto level = spdlog::get_level();
+  auto logger = std::make_shared<spdlog::logger>("trajaug", std::make_shared<spdlog::sinks::stderr_sink_mt>());
+  logger->set_pattern("%^[%l]%$ %v");
+  logger->set_level(level);
+  spdlog::set_default_logger(logger);
+  int rc = 0;
+  try {
+    s.make();
+    const std::string missing = missing_output(s);
+    if (!missing.empty()) {
+      spdlog::error("stage {} did not write {}", s.name, missing);
+      rc = 1;
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    rc = 1;
+  } catch (...) {
+    spdlog::error("stage {}: unknown exception", s.name);
+    rc = 1;
+  }
+  spdlog::default_logger()->flush();
+  std::fflush(nullptr);
+  _exit(rc);  // no atexit handlers or static destructors: they are the parent's
+}
+
+struct Running {
+  pid_t pid = 0;
+  size_t stage = 0;
+  std::string log;
+  std::streamoff forwarded = 0;
+  std::string partial;  // an incomplete last line
+  Clock::time_point start;
+};
+
+// Prints the lines the child wrote since the last call, prefixed by its name.
+void forward(Running& r, const std::string& name) {
+  std::ifstream in(r.log, std::ios::binary);
+  if (!in) return;
+  in.seekg(r.forwarded);
+  std::string chunk((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (chunk.empty()) return;
+  r.forwarded += static_cast<std::streamoff>(chunk.size());
+  r.partial += chunk;
+  size_t begin = 0;
+  for (size_t nl; (nl = r.partial.find('\n', begin)) != std::string::npos; begin = nl + 1) {
+    std::fprintf(stderr, "[%s] %s\n", name.c_str(), r.partial.substr(begin, nl - begin).c_str());
+  }
+  r.partial.erase(0, begin);
+  std::fflush(stderr);
+}
+
+// The last "[error]" line of a log (else its last line), for the message.
+std::string last_error(const std::string& log) {
+  std::ifstream in(log);
+  std::string line, last, error;
+  while (std::getline(in, line)) {
+    if (!line.empty()) last = line;
+    if (line.rfind("[error] ", 0) == 0) error = line.substr(8);
+  }
+  return error.empty() ? last : error;
+}
+
+std::string exit_text(int status) {
+  if (WIFEXITED(status)) return fmt::format("exit status {}", WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) return fmt::format("killed by signal {}", WTERMSIG(status));
+  return "stopped";
+}
+
+// Stops and reaps children still running when run() leaves early.
+struct Reaper {
+  std::vector<Running>* running;
+  ~Reaper() {
+    for (const Running& r : *running) ::kill(r.pid, SIGTERM);
+    for (const Running& r : *running) {
+      int status = 0;
+      ::waitpid(r.pid, &status, 0);
+    }
+  }
+};
+
+}  // namespace
+
+void StageGraph::add(StageSpec stage) {
+  if (!safe_name(stage.name)) fail("stage graph: stage name '{}' must be letters, digits, '_', '-' or '.'", shorten(stage.name));
+  if (!stage.make) fail("stage graph: stage {} has nothing to run", stage.name);
+  for (const StageSpec& s : stages_) {
+    if (s.name == stage.name) fail("stage graph: stage {} is added twice", stage.name);
+  }
+  for (const std::string& a : stage.after) {
+    const bool known = std::any_of(stages_.begin(), stages_.end(), [&](const StageSpec& s) { return s.name == a; });
+    if (!known) fail("stage graph: stage {} runs after '{}', which is not a stage added before it", stage.name, a);
+  }
+  stages_.push_back(std::move(stage));
+}
+
+StageGraphResult StageGraph::run(const StageGraphOptions& o) const {
+  if (o.jobs < 1) fail("stage graph: jobs {} must be at least 1", o.jobs);
+  fs::create_directories(o.cache_dir);
+  fs::create_directories(o.log_dir);
+  const auto t0 = Clock::now();
+  StageGraphResult result;
+  const size_t n = stages_.size();
+  std::map<std::string, size_t> index;
+  for (size_t i = 0; i < n; ++i) index[stages_[i].name] = i;
+  enum class State { kWaiting, kRunning, kDone };
+  std::vector<State> state(n, State::kWaiting);
+  std::vector<Running> running;
+  const Reaper reaper{&running};
+  size_t done = 0;
+  auto key_file = [&](const StageSpec& s) { return o.cache_dir + "/" + s.name + ".key"; };
+  auto running_names = [&] {
+    std::string text;
+    for (const Running& r : running) text += (text.empty() ? "" : ", ") + stages_[r.stage].name;
+    return text.empty() ? std::string("none") : text;
+  };
+
+  while (done < n) {
+    // Start every ready stage (in the order added) while a slot is free;
+    // current ones complete at once.
+    bool started = true;
+    while (started) {
+      started = false;
+      for (size_t i = 0; i < n; ++i) {
+        if (state[i] != State::kWaiting) continue;
+        const StageSpec& s = stages_[i];
+        const bool ready = std::all_of(s.after.begin(), s.after.end(),
+                                       [&](const std::string& a) { return state[index.at(a)] == State::kDone; });
+        if (!ready) continue;
+        if (fresh(key_file(s), s)) {
+          spdlog::info("reproduce: {} is current (key {})", s.name, s.key);
+          state[i] = State::kDone;
+          ++done;
+          result.current.push_back(s.name);
+          started = true;
+          continue;
+        }
+        if (static_cast<int>(running.size()) >= o.jobs) continue;
+        fs::remove(key_file(s));
+        Running r;
+        r.stage = i;
+        r.log = o.log_dir + "/" + s.name + ".log";
+        r.start = Clock::now();
+        std::fflush(nullptr);
+        spdlog::default_logger()->flush();
+        const pid_t pid = ::fork();
+        if (pid < 0) fail("reproduce: cannot start stage {} (fork failed)", s.name);
+        if (pid == 0) run_child(s, r.log);
+        r.pid = pid;
+        running.push_back(std::move(r));
+        state[i] = State::kRunning;
+        started = true;
+        spdlog::info("reproduce: {} started (key {}; {}/{} stages done; running: {})", s.name, s.key, done, n,
+                     running_names());
+      }
+    }
+    if (running.empty()) {
+      if (done < n) fail("stage graph: no stage can start (a cycle in `after`)");
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(o.poll_s));
+    for (size_t k = 0; k < running.size();) {
+      Running& r = running[k];
+      const StageSpec& s = stages_[r.stage];
+      forward(r, s.name);
+      int status = 0;
+      const pid_t got = ::waitpid(r.pid, &status, WNOHANG);
+      if (got == 0) {
+        ++k;
+        continue;
+      }
+      forward(r, s.name);
+      if (!r.partial.empty()) std::fprintf(stderr, "[%s] %s\n", s.name.c_str(), r.partial.c_str());
+      const double secs = std::chrono::duration<double>(Clock::now() - r.start).count();
+      const std::string log = r.log;
+      const size_t i = r.stage;
+      const pid_t pid = r.pid;
+      running.erase(running.begin() + static_cast<std::ptrdiff_t>(k));
+      const bool ok = got == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+      if (!ok) {
+        // The reaper stops the others as this unwinds.
+        fail("reproduce: stage {} failed ({}): {}; its log: {}", s.name,
+             got == pid ? exit_text(status) : std::string("lost"), last_error(log), log);
+      }
+      const std::string missing = missing_output(s);
+      if (!missing.empty()) fail("reproduce: stage {} did not write {}; its log: {}", s.name, missing, log);
+      const std::string text = s.key + "\n";
+      write_file_atomic(key_file(s), text.data(), text.size());
+      state[i] = State::kDone;
+      ++done;
+      result.ran.push_back(s.name);
+      spdlog::info("reproduce: {} done in {:.1f} s ({}/{} stages done; running: {})", s.name, secs, done, n,
+                   running_names());
+    }
+  }
+  result.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return result;
+}
+
+}  // namespace trajaug
