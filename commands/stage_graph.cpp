@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -175,13 +176,45 @@ StageGraphResult StageGraph::run(const StageGraphOptions& o) const {
     return text.empty() ? std::string("none") : text;
   };
 
+  // The stages after each stage (`after` names only earlier ones, so the
+  // order added is a topological order).
+  std::vector<std::vector<size_t>> next(n);
+  for (size_t i = 0; i < n; ++i) {
+    for (const std::string& a : stages_[i].after) next[index.at(a)].push_back(i);
+  }
+  auto cost_of = [&](size_t i) {
+    if (!stages_[i].cost) return 1.0;
+    try {
+      const double c = stages_[i].cost();
+      return std::isfinite(c) && c > 0.0 ? c : 1.0;
+    } catch (const std::exception&) {
+      return 1.0;  // e.g. an input it sizes itself by does not exist yet
+    }
+  };
+  // Ready stages, the longest path to the end first (ties: the order added).
+  auto start_order = [&] {
+    std::vector<double> path(n, 0.0);
+    for (size_t k = n; k-- > 0;) {
+      if (state[k] == State::kDone) continue;
+      double tail = 0.0;
+      for (size_t j : next[k]) tail = std::max(tail, path[j]);
+      path[k] = (state[k] == State::kWaiting ? cost_of(k) : 0.0) + tail;
+    }
+    std::vector<size_t> order(n);
+    for (size_t i = 0; i < n; ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return path[a] > path[b]; });
+    return order;
+  };
+
+  bool changed = true;  // a stage finished since the last look at the ready ones
   while (done < n) {
-    // Start every ready stage (in the order added) while a slot is free;
-    // current ones complete at once.
-    bool started = true;
+    // Start every ready stage while a slot is free; current ones complete at
+    // once.
+    bool started = changed;
+    changed = false;
     while (started) {
       started = false;
-      for (size_t i = 0; i < n; ++i) {
+      for (size_t i : start_order()) {
         if (state[i] != State::kWaiting) continue;
         const StageSpec& s = stages_[i];
         const bool ready = std::all_of(s.after.begin(), s.after.end(),
@@ -248,6 +281,7 @@ StageGraphResult StageGraph::run(const StageGraphOptions& o) const {
       write_file_atomic(key_file(s), text.data(), text.size());
       state[i] = State::kDone;
       ++done;
+      changed = true;
       result.ran.push_back(s.name);
       spdlog::info("reproduce: {} done in {:.1f} s ({}/{} stages done; running: {})", s.name, secs, done, n,
                    running_names());

@@ -11,6 +11,11 @@
 // `jobs` (tested on the tiny chain). The parent only schedules: it never uses
 // LibTorch or a thread pool while children may still be forked.
 //
+// Order: of the stages ready to start, the one with the longest estimated
+// path to the end of the graph (its cost plus the longest such path of the
+// stages after it) starts first, so a long chain (the PAE then MANN of the
+// largest dataset) does not end the run alone on one core.
+//
 // Cache: OUT/cache/NAME.key holds the key the stage's outputs were made with
 // (removed before the stage runs, written after it succeeded and every output
 // exists), so an interrupted or failed stage reruns; a current stage is
@@ -33,6 +38,10 @@ struct StageSpec {
   std::vector<std::string> outputs;  // files the stage must leave behind
   std::vector<std::string> after;    // stages (added before) whose outputs this one reads
   std::function<void()> make;        // writes the outputs; throws on failure
+  // An estimate of the stage's seconds (only its order with the others'
+  // matters), asked when the stage or one before it is ready; empty or
+  // throwing: 1. The order of the stages never changes their bytes.
+  std::function<double()> cost;
 };
 
 struct StageGraphOptions {

@@ -1,5 +1,7 @@
 #include "eval/table1.h"
 
+#include "eval/claims.h"
+
 #include <cmath>
 #include <sstream>
 
@@ -247,6 +249,9 @@ std::string table1_markdown(const Table1& t) {
       }
     }
   }
+  o << "\n## The paper's claims (Table 1, §5), judged over the seeds (eval/claims.h: paired by seed, bootstrap "
+       "interval; a claim whose runs did not all follow is not judged)\n\n"
+    << claims_markdown(judge_claims(t));
   if (!t.training.empty()) {
     o << "\n## Training (iterations, epochs over the dataset, first → final loss)\n\n"
          "| Dataset | network | seed | budget | iterations | epochs | loss |\n|---|---|---|---|---|---|---|\n";
@@ -375,7 +380,7 @@ std::string table1_json(const Table1& t) {
       << ", \"epochs\": " << json_number(r.epochs) << ", \"first_loss\": " << json_number(r.first_loss)
       << ", \"final_loss\": " << json_number(r.final_loss) << "}";
   }
-  o << (t.training.empty() ? "" : "\n  ") << "],\n  \"notes\": " << list(t.notes) << "\n}\n";
+ o << (t.training.empty() ? "" : "\n  ") << "],\n  \"claims\": " << claims_json(judge_claims(t)) << ",\n  \"notes\": " << list(t.notes) << "\n}\n";
   return o.str();
 }
 

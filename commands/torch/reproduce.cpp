@@ -126,6 +126,33 @@ std::string quoted(const std::string& s) {
   return out + "'";
 }
 
+// Rough seconds of the training stages on one core of this 2-core machine
+// (docs/PERFORMANCE.md), for the stage graph's start order only
+// (StageSpec::cost). A dataset's frames come from its file size, in the
+// source's bytes per frame (the three share a skeleton).
+class StageCosts {
+ public:
+  explicit StageCosts(std::string source) : source_(std::move(source)) {}
+  double frames(const std::string& path) const {
+    if (bytes_per_frame_ <= 0.0) {
+      const double n = static_cast<double>(std::max(1, load_tadb(source_).num_frames));
+      bytes_per_frame_ = static_cast<double>(fs::file_size(source_)) / n;
+    }
+    return static_cast<double>(fs::file_size(path)) / bytes_per_frame_;
+  }
+  double phases(const std::string& db, double epochs) const { return frames(db) * (1.1e-3 * epochs + 0.45e-3); }
+  double mann(const std::string& db, double epochs) const { return frames(db) * 0.65e-3 * epochs; }
+  static double lmm(const LmmTrainOptions& o, double from, double to) {
+    const auto n = [&](LmmNetwork k) { return static_cast<double>(o.iterations[static_cast<int>(k)]); };
+    return (to - from) * n(LmmNetwork::kDecompressor) * 15e-3 +
+           to * (n(LmmNetwork::kStepper) * 22e-3 + n(LmmNetwork::kProjector) * 6e-3);
+  }
+
+ private:
+  std::string source_;
+  mutable double bytes_per_frame_ = 0.0;
+};
+
 }  // namespace
 
 Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
@@ -160,7 +187,7 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
     graph.add({"original", original.key, {original.path}, {}, [&, files] {
                  MotionDatabase db = import_bvh(files, SkeletonProfile::load(o.profile), import_opt);
                  save_with_normalisation(original.path, db, config, "reproduce: original");
-               }});
+               }, {}});
     if (s.source != "procedural") spdlog::warn("reproduce: --source-bvh is given, so reproduce.source '{}' is not used", s.source);
   } else if (s.source == "lmm-reference") {
     // The reference nets steered by generated controls (models/lmm_capture.h):
@@ -178,7 +205,7 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
                  const LmmNets nets = load_lmm_nets(s.lmm_reference);
                  MotionDatabase db = lmm_capture_database(generate_lmm_capture(nets, lafan1_skeleton(), lo), import_opt);
                  save_with_normalisation(original.path, db, config, "reproduce: original");
-               }});
+               }, {}});
   } else {
     original.key = stage_key({"source synth", section("synth"), section("import"), section("motion_matching")});
     graph.add({"original", original.key, {original.path}, {}, [&] {
@@ -186,7 +213,7 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
                  so.threads = config.threads;
                  MotionDatabase db = capture_database(generate_capture(so), import_opt);
                  save_with_normalisation(original.path, db, config, "reproduce: original");
-               }});
+               }, {}});
   }
 
   // The recordings are 60 Hz; so must the source be where they are used.
@@ -238,7 +265,7 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
                }
                if (s.manual_include_original) db.append(source);
                save_with_normalisation(manual.path, db, config, "reproduce: manual");
-             }});
+             }, {}});
 
   // --- TrajAug: the augment preset.
   Dataset trajaug{"TrajAug", "trajaug", "", data_dir + "/trajaug.tadb", "", ""};
@@ -246,13 +273,16 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
   graph.add({"trajaug", trajaug.key, {trajaug.path}, {"original"}, [&] {
                const MotionDatabase source = load_tadb(original.path);
                save_tadb(trajaug.path, augment_with_config(source, config).database);
-             }});
+             }, {}});
 
   std::vector<Dataset> datasets = {original, manual, trajaug};
   const bool want_mann = std::count(s.controllers.begin(), s.controllers.end(), "mann") > 0;
   const bool want_lmm = std::count(s.controllers.begin(), s.controllers.end(), "lmm") > 0;
   const std::vector<double>& fractions = s.budget_fractions;  // ascending, ending at 1
   const std::string fractions_text = fmt::format("budget fractions {}", fmt::join(fractions, " "));
+
+  const auto costs = std::make_shared<StageCosts>(original.path);
+  auto epochs_of = [](const TrainSchedule& t) { return t.iterations > 0 ? 1.0 : t.epochs; };
 
   // --- Phases (for MANN).
   for (Dataset& d : datasets) {
@@ -267,7 +297,8 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
                  const PhaseReport r = write_phases(PhasesArgs{d.path, d.phases_path, work, false}, config);
                  write_training_record(record, {{"", "phases", 0, 1.0, r.total_iterations, r.epochs, r.first_loss,
                                                  r.final_loss}});
-               }});
+               },
+               [costs, d, e = epochs_of(config.phases.schedule)] { return costs->phases(d.path, e); }});
   }
 
   // --- Training, per dataset and seed. The LMM at budget fraction f < 1 is
@@ -302,10 +333,12 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
                      const std::vector<Table1Training> rows = {
                          {"", "mann", seed, 1.0, r.total_iterations, r.epochs, r.first_loss, r.final_loss}};
                      write_training_record(dir + "/" + record_name, rows);
-                   }});
+                   },
+                   [costs, d, e = epochs_of(config.mann.schedule)] { return costs->mann(d.path, e); }});
       }
       if (want_lmm) {
         std::string previous_stage, previous_dir;
+        double previous_fraction = 0.0;
         for (double f : fractions) {
           const std::string dir = model_dir(d, seed, "lmm", f);
           const std::string name = fmt::format("lmm_{}_seed{}", d.id, seed) + (f < 1.0 ? "_" + snapshot_dir(f) : "");
@@ -331,8 +364,12 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
                                          r.first_loss, r.final_loss});
                        }
                        write_training_record(dir + "/" + record_name, rows);
+                     },
+                     [&, f, from = previous_dir.empty() ? 0.0 : previous_fraction] {
+                       return StageCosts::lmm(config.lmm, from, f);
                      }});
           previous_stage = name;
+          previous_fraction = f;
           previous_dir = dir;
         }
       }

@@ -63,13 +63,13 @@ TEST(StageGraph, RunsAfterItsInputsConcurrentlyAndCaches) {
            write(dir + "/a.started", "");
            if (!appears(dir + "/c.started", 20.0)) throw std::runtime_error("c never started beside a");
            write(dir + "/a.txt", "A");
-         }});
-  g.add({"b", "kb", {dir + "/b.txt"}, {"a"}, [&] { write(dir + "/b.txt", read(dir + "/a.txt") + "B"); }});
+         }, {}});
+  g.add({"b", "kb", {dir + "/b.txt"}, {"a"}, [&] { write(dir + "/b.txt", read(dir + "/a.txt") + "B"); }, {}});
   g.add({"c", "kc", {dir + "/c.txt"}, {}, [&] {
            write(dir + "/c.started", "");
            if (!appears(dir + "/a.started", 20.0)) throw std::runtime_error("a never started beside c");
            write(dir + "/c.txt", "C");
-         }});
+         }, {}});
   const StageGraphResult r = g.run(options_in(dir, 2));
   EXPECT_EQ(read(dir + "/b.txt"), "AB");
   ASSERT_EQ(r.ran.size(), 3u);
@@ -101,10 +101,25 @@ TEST(StageGraph, OneJobRunsOneStageAtATime) {
              if (appears(dir + "/" + other + ".started", 0.5)) throw std::runtime_error("two stages ran at once");
              fs::remove(dir + "/" + name + ".started");
              write(dir + "/" + name + ".txt", "");
-           }});
+           }, {}});
   }
   const StageGraphResult r = g.run(options_in(dir, 1));
   EXPECT_EQ(r.ran.size(), 2u);
+}
+
+// Of the ready stages, the one with the longest estimated path to the end
+// starts first: "long" (cheap itself, but an expensive stage follows it) runs
+// before "short", which was added first; a cost that throws counts as 1.
+TEST(StageGraph, TheLongestPathToTheEndStartsFirst) {
+  const std::string dir = temp_dir("priority");
+  StageGraph g;
+  auto touch = [dir](const std::string& n) { return [dir, n] { write(dir + "/" + n, ""); }; };
+  g.add({"short", "k", {dir + "/short"}, {}, touch("short"), [] { return 5.0; }});
+  g.add({"long", "k", {dir + "/long"}, {}, touch("long"), [] { return 1.0; }});
+  g.add({"tail", "k", {dir + "/tail"}, {"long"}, touch("tail"), []() -> double { throw std::runtime_error("no input yet"); }});
+  g.add({"heavy", "k", {dir + "/heavy"}, {"tail"}, touch("heavy"), [] { return 100.0; }});
+  const StageGraphResult r = g.run(options_in(dir, 1));
+  EXPECT_EQ(r.ran, (std::vector<std::string>{"long", "tail", "heavy", "short"}));
 }
 
 // A failing stage stops the graph: the error names the stage, its message and
@@ -117,9 +132,9 @@ TEST(StageGraph, AFailingStageStopsTheOthersAndNamesItself) {
   g.add({"slow", "ks", {dir + "/slow.txt"}, {}, [&] {
            std::this_thread::sleep_for(std::chrono::seconds(60));
            write(dir + "/slow.txt", "");
-         }});
-  g.add({"bad", "kb", {dir + "/bad.txt"}, {}, [] { throw std::runtime_error("the input is broken at frame 7"); }});
-  g.add({"later", "kl", {dir + "/later.txt"}, {"bad"}, [&] { write(dir + "/later.txt", ""); }});
+         }, {}});
+  g.add({"bad", "kb", {dir + "/bad.txt"}, {}, [] { throw std::runtime_error("the input is broken at frame 7"); }, {}});
+  g.add({"later", "kl", {dir + "/later.txt"}, {"bad"}, [&] { write(dir + "/later.txt", ""); }, {}});
   const auto t0 = std::chrono::steady_clock::now();
   const std::string e = error_of([&] { g.run(options_in(dir, 2)); });
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -137,7 +152,7 @@ TEST(StageGraph, AFailingStageStopsTheOthersAndNamesItself) {
 TEST(StageGraph, AMissingOutputIsAFailure) {
   const std::string dir = temp_dir("missing");
   StageGraph g;
-  g.add({"lazy", "k", {dir + "/promised.bin"}, {}, [] {}});
+  g.add({"lazy", "k", {dir + "/promised.bin"}, {}, [] {}, {}});
   const std::string e = error_of([&] { g.run(options_in(dir, 1)); });
   EXPECT_NE(e.find("lazy"), std::string::npos) << e;
   EXPECT_NE(e.find("promised.bin"), std::string::npos) << e;
@@ -146,11 +161,11 @@ TEST(StageGraph, AMissingOutputIsAFailure) {
 
 TEST(StageGraph, RefusesABadGraph) {
   StageGraph g;
-  g.add({"a", "k", {}, {}, [] {}});
-  EXPECT_NE(error_of([&] { g.add({"a", "k", {}, {}, [] {}}); }).find("added twice"), std::string::npos);
-  EXPECT_NE(error_of([&] { g.add({"b", "k", {}, {"nope"}, [] {}}); }).find("'nope'"), std::string::npos);
-  EXPECT_NE(error_of([&] { g.add({"../x", "k", {}, {}, [] {}}); }).find("must be letters"), std::string::npos);
-  EXPECT_NE(error_of([&] { g.add({"c", "k", {}, {}, nullptr}); }).find("nothing to run"), std::string::npos);
+  g.add({"a", "k", {}, {}, [] {}, {}});
+  EXPECT_NE(error_of([&] { g.add({"a", "k", {}, {}, [] {}, {}}); }).find("added twice"), std::string::npos);
+  EXPECT_NE(error_of([&] { g.add({"b", "k", {}, {"nope"}, [] {}, {}}); }).find("'nope'"), std::string::npos);
+  EXPECT_NE(error_of([&] { g.add({"../x", "k", {}, {}, [] {}, {}}); }).find("must be letters"), std::string::npos);
+  EXPECT_NE(error_of([&] { g.add({"c", "k", {}, {}, nullptr, {}}); }).find("nothing to run"), std::string::npos);
   StageGraphOptions o;
   o.jobs = 0;
   EXPECT_NE(error_of([&] { g.run(o); }).find("jobs 0"), std::string::npos);
