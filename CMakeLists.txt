@@ -134,6 +134,8 @@ if(TRAJAUG_BUILD_TESTS)
   trajaug_test(test_train train trajaug_train)
   if(TRAJAUG_WITH_TORCH)
     trajaug_test(test_torch torch trajaug_train_torch trajaug_synth)
+    # The fused LMM training step against its autograd oracle (tests/train/torch/).
+    trajaug_test(test_train_torch train/torch trajaug_train_torch)
   endif()
   trajaug_test(test_commands commands trajaug_commands)
   trajaug_test(test_cli cli trajaug_cli)

@@ -253,9 +253,15 @@ TEST(Mann, NoiseAndRolloutsMakeTheNetRobustToItsOwnFeedback) {
   EXPECT_LT(noisy_pose, 0.8 * plain_pose);  // measured 0.59 of plain
   EXPECT_LT(noisy_amp, 0.8 * plain_amp);  // measured 0.67
 
+  // At the same number of updates as the teacher-forced net (an epoch of
+  // rollouts of 3 is a third of the iterations: MannTrainOptions), so each
+  // update sees 3 frames; at the same number of predictions (3 epochs) the
+  // rollout net drifted more here (0.30 against 0.24: a third of the updates).
   auto rolled = [](MannTrainOptions& o) {
     teacher_forced(o);
     o.rollout_frames = 3;
+    o.schedule.epochs *= 3;
+    o.schedule.restart_epochs *= 3;
   };
   const MannNet rollout = train("rollout", rolled);
   EXPECT_FALSE(rollout.weights[0][0] == plain.weights[0][0]);

@@ -7,8 +7,6 @@
 
 namespace trajaug {
 
-namespace {
-
 using torch::Tensor;
 using M3 = Eigen::Matrix<float, 3, 3, Eigen::RowMajor>;
 using V3 = Eigen::Vector3f;
@@ -16,6 +14,65 @@ using MapM = Eigen::Map<M3>;
 using MapV = Eigen::Map<V3>;
 using CMapM = Eigen::Map<const M3>;
 using CMapV = Eigen::Map<const V3>;
+
+void fk_character_frame(const float* lx, const float* lp, const float* lv, const float* la, const float* rv,
+                        const float* ra, const int* parents, int nb, float* x, float* p, float* v, float* a) {
+  for (int b = 0; b < nb; ++b) {
+    const int q = parents[b + 1];  // bone b + 1 and its parent
+    const CMapV l(lp + 3 * b);
+    if (q == 0) {
+      MapM(x + 9 * b) = CMapM(lx + 9 * b);
+      MapV(p + 3 * b) = l;
+      MapV(v + 3 * b) = CMapV(rv) + CMapV(lv + 3 * b) + CMapV(ra).cross(l);
+      MapV(a + 3 * b) = CMapV(la + 3 * b) + CMapV(ra);
+    } else {
+      const int k = q - 1;
+      const CMapM R(x + 9 * k);
+      const V3 r = R * l;
+      MapM(x + 9 * b) = R * CMapM(lx + 9 * b);
+      MapV(p + 3 * b) = r + CMapV(p + 3 * k);
+      MapV(v + 3 * b) = CMapV(v + 3 * k) + R * CMapV(lv + 3 * b) + CMapV(a + 3 * k).cross(r);
+      MapV(a + 3 * b) = R * CMapV(la + 3 * b) + CMapV(a + 3 * k);
+    }
+  }
+}
+
+void fk_character_frame_backward(const float* lx, const float* lp, const float* lv, const float* la, const float* ra,
+                                 const float* x, const float* a, const int* parents, int nb, float* gx, float* gp,
+                                 float* gv, float* ga, float* olx, float* olp, float* olv, float* ola) {
+  for (int b = nb - 1; b >= 0; --b) {  // children before parents
+    const int q = parents[b + 1];
+    const CMapV l(lp + 3 * b);
+    const V3 gVi = CMapV(gv + 3 * b), gAi = CMapV(ga + 3 * b), gPi = CMapV(gp + 3 * b);
+    const M3 gXi = CMapM(gx + 9 * b);
+    if (q == 0) {
+      // R_p = I: the local inputs receive the adjoints unrotated; the
+      // root's velocities are ground truth (no gradient taken).
+      const V3 gr = gPi + gVi.cross(CMapV(ra));
+      MapM(olx + 9 * b) = gXi;
+      MapV(olp + 3 * b) = gr;
+      MapV(olv + 3 * b) = gVi;
+      MapV(ola + 3 * b) = gAi;
+      continue;
+    }
+    const int k = q - 1;
+    const CMapM R(x + 9 * k);
+    const V3 r = R * l;
+    const V3 gr = gPi + gVi.cross(CMapV(a + 3 * k));
+    MapV(gp + 3 * k) += gPi;
+    MapV(gv + 3 * k) += gVi;
+    MapV(ga + 3 * k) += gAi + r.cross(gVi);
+    MapM(gx + 9 * k) += gAi * CMapV(la + 3 * b).transpose() + gVi * CMapV(lv + 3 * b).transpose() +
+                        gr * l.transpose() + gXi * CMapM(lx + 9 * b).transpose();
+    MapM(olx + 9 * b) = R.transpose() * gXi;
+    MapV(olp + 3 * b) = R.transpose() * gr;
+    MapV(olv + 3 * b) = R.transpose() * gVi;
+    MapV(ola + 3 * b) = R.transpose() * gAi;
+  }
+}
+
+namespace {
+
 
 struct FkFunction : public torch::autograd::Function<FkFunction> {
   static torch::autograd::variable_list forward(torch::autograd::AutogradContext* ctx, Tensor lxfm, Tensor lpos,
@@ -33,25 +90,11 @@ struct FkFunction : public torch::autograd::Function<FkFunction> {
     const float *lx = lxfm.data_ptr<float>(), *lp = lpos.data_ptr<float>(), *lv = lvel.data_ptr<float>(),
                 *la = lang.data_ptr<float>(), *rv = rvel.data_ptr<float>(), *ra = rang.data_ptr<float>();
     float *x = X.data_ptr<float>(), *p = P.data_ptr<float>(), *v = V.data_ptr<float>(), *a = A.data_ptr<float>();
+    const std::vector<int> par(parents.begin(), parents.end());
     for (int64_t n = 0; n < N; ++n) {
-      for (int64_t b = 0; b < nb; ++b) {
-        const int64_t i = n * nb + b, q = parents[b + 1];  // bone b + 1 and its parent
-        const CMapV l(lp + 3 * i);
-        if (q == 0) {
-          MapM(x + 9 * i) = CMapM(lx + 9 * i);
-          MapV(p + 3 * i) = l;
-          MapV(v + 3 * i) = CMapV(rv + 3 * n) + CMapV(lv + 3 * i) + CMapV(ra + 3 * n).cross(l);
-          MapV(a + 3 * i) = CMapV(la + 3 * i) + CMapV(ra + 3 * n);
-        } else {
-          const int64_t k = n * nb + q - 1;
-          const CMapM R(x + 9 * k);
-          const V3 r = R * l;
-          MapM(x + 9 * i) = R * CMapM(lx + 9 * i);
-          MapV(p + 3 * i) = r + CMapV(p + 3 * k);
-          MapV(v + 3 * i) = CMapV(v + 3 * k) + R * CMapV(lv + 3 * i) + CMapV(a + 3 * k).cross(r);
-          MapV(a + 3 * i) = R * CMapV(la + 3 * i) + CMapV(a + 3 * k);
-        }
-      }
+      const int64_t m = 9 * n * nb, t = 3 * n * nb;
+      fk_character_frame(lx + m, lp + t, lv + t, la + t, rv + 3 * n, ra + 3 * n, par.data(), static_cast<int>(nb), x + m,
+                         p + t, v + t, a + t);
     }
     ctx->save_for_backward({lxfm, lpos, lvel, lang, rang, X, A});
     ctx->saved_data["parents"] = parents;
@@ -64,6 +107,7 @@ struct FkFunction : public torch::autograd::Function<FkFunction> {
     const Tensor &lxfm = saved[0], &lpos = saved[1], &lvel = saved[2], &lang = saved[3], &rang = saved[4],
                  &X = saved[5], &A = saved[6];
     const std::vector<int64_t> parents = ctx->saved_data["parents"].toIntVector();
+    const std::vector<int> par(parents.begin(), parents.end());
     const int64_t N = lxfm.size(0), nb = lxfm.size(1);
     // Adjoints of the outputs, accumulated from children (copied: grads are read-only).
     auto adjoint = [](const Tensor& g, const Tensor& like) {
@@ -80,35 +124,10 @@ struct FkFunction : public torch::autograd::Function<FkFunction> {
     float *olx = gLx.data_ptr<float>(), *olp = gLp.data_ptr<float>(), *olv = gLv.data_ptr<float>(),
           *ola = gLa.data_ptr<float>();
     for (int64_t n = 0; n < N; ++n) {
-      for (int64_t b = nb - 1; b >= 0; --b) {  // children before parents
-        const int64_t i = n * nb + b, q = parents[b + 1];
-        const CMapV l(lp + 3 * i);
-        const V3 gVi = CMapV(gv + 3 * i), gAi = CMapV(ga + 3 * i), gPi = CMapV(gp + 3 * i);
-        const M3 gXi = CMapM(gx + 9 * i);
-        if (q == 0) {
-          // R_p = I: the local inputs receive the adjoints unrotated; the
-          // root's velocities are ground truth (no gradient taken).
-          const V3 gr = gPi + gVi.cross(CMapV(ra + 3 * n));
-          MapM(olx + 9 * i) = gXi;
-          MapV(olp + 3 * i) = gr;
-          MapV(olv + 3 * i) = gVi;
-          MapV(ola + 3 * i) = gAi;
-          continue;
-        }
-        const int64_t k = n * nb + q - 1;
-        const CMapM R(x + 9 * k);
-        const V3 r = R * l;
-        const V3 gr = gPi + gVi.cross(CMapV(a + 3 * k));
-        MapV(gp + 3 * k) += gPi;
-        MapV(gv + 3 * k) += gVi;
-        MapV(ga + 3 * k) += gAi + r.cross(gVi);
-        MapM(gx + 9 * k) += gAi * CMapV(la + 3 * i).transpose() + gVi * CMapV(lv + 3 * i).transpose() +
-                            gr * l.transpose() + gXi * CMapM(lx + 9 * i).transpose();
-        MapM(olx + 9 * i) = R.transpose() * gXi;
-        MapV(olp + 3 * i) = R.transpose() * gr;
-        MapV(olv + 3 * i) = R.transpose() * gVi;
-        MapV(ola + 3 * i) = R.transpose() * gAi;
-      }
+      const int64_t m = 9 * n * nb, t = 3 * n * nb;
+      fk_character_frame_backward(lx + m, lp + t, lv + t, la + t, ra + 3 * n, x + m, a + t, par.data(),
+                                  static_cast<int>(nb), gx + m, gp + t, gv + t, ga + t, olx + m, olp + t, olv + t,
+                                  ola + t);
     }
     return {gLx, gLp, gLv, gLa, Tensor(), Tensor(), Tensor()};
   }

@@ -29,6 +29,21 @@ CharacterSpace fk_character_ops(const torch::Tensor& lxfm, const torch::Tensor& 
                                 const torch::Tensor& lang, const torch::Tensor& rvel, const torch::Tensor& rang,
                                 const std::vector<int>& parents);
 
+// One frame of the same recurrence over plain row-major arrays (what
+// fk_character() runs per frame, and the fused LMM loss calls directly):
+// lxfm [nb*9], lpos, lvel, lang [nb*3], rvel, rang [3]; parents of every bone
+// (parents[0] = -1, checked by the caller) -> xfm [nb*9], pos, vel, ang [nb*3].
+void fk_character_frame(const float* lxfm, const float* lpos, const float* lvel, const float* lang, const float* rvel,
+                        const float* rang, const int* parents, int nb, float* xfm, float* pos, float* vel, float* ang);
+// Its backward: gxfm, gpos, gvel, gang hold dL/d(xfm, pos, vel, ang) on entry
+// and are clobbered (children's adjoints are added to their parents'); writes
+// dL/d(lxfm, lpos, lvel, lang) into glxfm, glpos, glvel, glang. xfm and ang
+// are the forward's outputs. No gradient is taken to rvel and rang.
+void fk_character_frame_backward(const float* lxfm, const float* lpos, const float* lvel, const float* lang,
+                                 const float* rang, const float* xfm, const float* ang, const int* parents, int nb,
+                                 float* gxfm, float* gpos, float* gvel, float* gang, float* glxfm, float* glpos,
+                                 float* glvel, float* glang);
+
 // Two columns [..., 3, 2] -> an orthonormal rotation matrix [..., 3, 3]
 // (Gram-Schmidt: c0 = a/|a|, c2 = a x b / |a x b|, c1 = c2 x c0).
 torch::Tensor xfm_from_txy(const torch::Tensor& txy);

@@ -24,7 +24,7 @@
 #include "train/column_stats.h"
 #include "train/lmm_trainer.h"
 #include "train/torch/train_loop.h"
-#include "train/torch/kinematics.h"
+#include "train/torch/lmm_fused_step.h"
 #include "train/torch/nearest.h"
 
 namespace trajaug {
@@ -54,7 +54,7 @@ struct LmmData {
   int frames = 0;
   std::vector<ClipRange> ranges;
   uint32_t fingerprint = 0;
-  Tensor Y, X;  // views of y and features.values
+  Tensor Y;  // a view of y
 
   // First frames of every window of `w` frames inside one range.
   std::vector<int> window_starts(int w) const {
@@ -152,7 +152,6 @@ LmmData build_data(const MotionDatabase& db, int latent) {
   d.fingerprint = crc32(d.y.data(), d.y.size() * sizeof(float),
                         crc32(d.features.values.data(), d.features.values.size() * sizeof(float)));
   d.Y = torch::from_blob(d.y.data(), {d.frames, d.cols}, torch::kFloat32);
-  d.X = torch::from_blob(d.features.values.data(), {d.frames, d.features.dims}, torch::kFloat32);
   return d;
 }
 
@@ -184,8 +183,6 @@ std::vector<float> normalisation_buffers(Mlp& net) {
   for (const Tensor* t : {&net->input_mean, &net->input_std, &net->output_mean, &net->output_std}) append(v, to_vector(*t));
   return v;
 }
-
-Tensor l1(const Tensor& a, const Tensor& b) { return (a - b).abs().mean(); }
 
 void loop_basics(TrainLoopSpec& spec, const LmmTrainOptions& o, LmmNetwork n) {
   spec.name = lmm_network_name(n);
@@ -219,11 +216,6 @@ std::vector<Tensor> parameters_of(std::initializer_list<Mlp*> nets) {
     for (const Tensor& t : (*n)->parameters()) p.push_back(t);
   }
   return p;
-}
-
-Tensor gather(const Tensor& t, const std::vector<int64_t>& idx) {
-  const Tensor i = torch::from_blob(const_cast<int64_t*>(idx.data()), {static_cast<int64_t>(idx.size())}, torch::kInt64);
-  return t.index_select(0, i);
 }
 
 void write_text_atomic(const std::string& path, const std::string& text) { write_file_atomic(path, text.data(), text.size()); }
@@ -266,58 +258,55 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
 
   const std::vector<int> starts = d.window_starts(2);
   if (starts.empty()) fail("lmm decompressor: no range has 2 frames");
-  const int B = o.batch_size, N = 2 * B;
-  const float dt = d.dt;
-  std::vector<int64_t> idx(N);
+  const int B = o.batch_size, nl = d.sizes.latent;
   TrainLoopSpec spec;
   loop_basics(spec, o, LmmNetwork::kDecompressor);
-  spec.terms = {"loc_pos", "loc_txy", "loc_vel", "loc_ang", "loc_rvel", "loc_rang", "loc_con", "chr_pos", "chr_xfm",
-                "chr_vel", "chr_ang", "lvel_pos", "lvel_rot", "cvel_pos", "cvel_rot", "sreg", "lreg", "vreg"};
+  spec.terms.assign(kDecompressorTermNames, kDecompressorTermNames + kDecompressorTerms);
   spec.parameters = parameters_of({&compressor, &decompressor});
   spec.buffers = {{"compressor", normalisation_buffers(compressor)}, {"decompressor", normalisation_buffers(decompressor)}};
   spec.signature = o.signature(LmmNetwork::kDecompressor) + fmt::format(" frames={} data={:08x}", d.frames, d.fingerprint);
+  // One iteration without an op graph (train/torch/lmm_fused_step.h,
+  // docs/PERFORMANCE.md): the loop calls the fused backward.
+  DecompressorLossLayout ll;
+  ll.nb = nb;
+  ll.latent = nl;
+  ll.parents = d.parents;
+  ll.dt = d.dt;
+  ll.out_cols = d.sizes.decompressor_outputs();
+  ll.out_pos = pl.positions().offset;
+  ll.out_txy = pl.rotations().offset;
+  ll.out_vel = pl.velocities().offset;
+  ll.out_ang = pl.angular_velocities().offset;
+  ll.out_rvel = pl.root_velocity().offset;
+  ll.out_rang = pl.root_angular_velocity().offset;
+  ll.out_con = pl.contacts().offset;
+  ll.y_cols = d.cols;
+  ll.y_lpos = d.o_lpos;
+  ll.y_ltxy = d.o_ltxy;
+  ll.y_lvel = d.o_lvel;
+  ll.y_lang = d.o_lang;
+  ll.y_cpos = d.o_cpos;
+  ll.y_cvel = d.o_cvel;
+  ll.y_cang = d.o_cang;
+  ll.y_rvel = d.o_rvel;
+  ll.y_rang = d.o_rang;
+  ll.y_con = d.o_con;
+  ll.y_cxfm = d.o_cxfm;
+  DecompressorStep fused(compressor, decompressor, ll, B, din, nf);
   spec.step = [&](Random& rng, int64_t) {
+    float* yb = fused.y();
+    float* xb = fused.x();
     for (int b = 0; b < B; ++b) {
       const int s = starts[rng.index(static_cast<int>(starts.size()))];
-      idx[2 * b] = s;
-      idx[2 * b + 1] = s + 1;
+      for (int w = 0; w < 2; ++w) {
+        const int n = 2 * b + w;
+        std::copy_n(d.y.data() + static_cast<size_t>(s + w) * d.cols, d.cols, yb + static_cast<size_t>(n) * d.cols);
+        std::copy_n(d.features.row(s + w), nf, xb + static_cast<size_t>(n) * fused.x_stride());
+      }
     }
-    const Tensor Yb = gather(d.Y, idx);
-    const Tensor Xb = gather(d.X, idx);
-    const Tensor Z = compressor->forward(Yb.narrow(1, 0, din));
-    const Tensor out = decompressor->forward(torch::cat({Xb, Z}, 1));
-    auto cut = [&](const Tensor& t, int off, int n, std::vector<int64_t> shape) {
-      shape.insert(shape.begin(), N);
-      return t.narrow(1, off, n).reshape(shape);
-    };
-    auto part = [&](LmmPoseBlock b) { return out.narrow(1, b.offset, b.size); };
-    const Tensor lpos = cut(out, pl.positions().offset, npos, {nb, 3});
-    const Tensor ltxy = cut(out, pl.rotations().offset, ntxy, {nb, 3, 2});
-    const Tensor lvel = cut(out, pl.velocities().offset, nvel, {nb, 3});
-    const Tensor lang = cut(out, pl.angular_velocities().offset, nang, {nb, 3});
-    const Tensor rvel = part(pl.root_velocity()), rang = part(pl.root_angular_velocity());
-    const Tensor con = part(pl.contacts());
-    const Tensor g_lpos = cut(Yb, d.o_lpos, npos, {nb, 3}), g_ltxy = cut(Yb, d.o_ltxy, ntxy, {nb, 3, 2});
-    const Tensor g_lvel = cut(Yb, d.o_lvel, nvel, {nb, 3}), g_lang = cut(Yb, d.o_lang, nang, {nb, 3});
-    const Tensor g_cpos = cut(Yb, d.o_cpos, npos, {nb, 3}), g_cxfm = cut(Yb, d.o_cxfm, 9 * nb, {nb, 3, 3});
-    const Tensor g_cvel = cut(Yb, d.o_cvel, nvel, {nb, 3}), g_cang = cut(Yb, d.o_cang, nang, {nb, 3});
-    const Tensor g_rvel = Yb.narrow(1, d.o_rvel, pl.root_velocity().size);
-    const Tensor g_rang = Yb.narrow(1, d.o_rang, pl.root_angular_velocity().size);
-    const Tensor g_con = Yb.narrow(1, d.o_con, pl.contacts().size);
-    // Character space through FK, the root from the ground truth.
-    const CharacterSpace c = fk_character(xfm_from_txy(ltxy), lpos, lvel, lang, g_rvel, g_rang, d.parents);
-    auto fd = [&](const Tensor& t) {
-      const Tensor w = t.reshape({B, 2, -1});
-      return (w.select(1, 1) - w.select(1, 0)) / dt;
-    };
-    return torch::stack({
-        75.0f * l1(g_lpos, lpos), 10.0f * l1(g_ltxy, ltxy), 10.0f * l1(g_lvel, lvel), 1.25f * l1(g_lang, lang),
-        2.0f * l1(g_rvel, rvel), 2.0f * l1(g_rang, rang), 2.0f * l1(g_con, con),
-        15.0f * l1(g_cpos, c.pos), 5.0f * l1(g_cxfm, c.xfm), 2.0f * l1(g_cvel, c.vel), 0.75f * l1(g_cang, c.ang),
-        10.0f * l1(fd(g_lpos), fd(lpos)), 1.75f * l1(fd(g_ltxy), fd(ltxy)), 2.0f * l1(fd(g_cpos), fd(c.pos)),
-        0.75f * l1(fd(g_cxfm), fd(c.xfm)),
-        0.1f * Z.abs().mean(), 0.1f * Z.square().mean(), 0.01f * fd(Z).abs().mean()});
+    return fused.forward();
   };
+  spec.backward = [&] { fused.backward(); };
   spdlog::info("lmm decompressor: {} frames, {} windows, compressor {} -> {}, decompressor {} -> {}", d.frames,
                starts.size(), din, d.sizes.latent, d.sizes.state(), d.sizes.decompressor_outputs());
   const LmmTrainReport r = report_of(LmmNetwork::kDecompressor, run_train_loop(spec, out_dir, resume));
@@ -364,7 +353,6 @@ HoldenLatent load_latent_for(const LmmData& d, const std::string& out_dir, const
 
 LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const std::string& out_dir, bool resume) {
   HoldenLatent lat = load_latent_for(d, out_dir, "stepper");
-  const Tensor Zt = torch::from_blob(lat.values.data(), {d.frames, d.sizes.latent}, torch::kFloat32);
   torch::manual_seed(mix_seed(o.seed, 2));
   Mlp stepper = make_lmm_stepper(o.architecture, d.sizes);
   const int nf = d.features.dims, nl = d.sizes.latent, W = o.stepper_window;
@@ -392,9 +380,7 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
   const ColumnStats out = column_stats(deltas.data(), static_cast<int64_t>(deltas.size() / (nf + nl)), nf + nl, nf + nl);
   set_normalisation(stepper, in.mean, in_std, out.mean, out.std);
 
-  const int B = o.batch_size;
-  const float dt = d.dt;
-  std::vector<int64_t> idx(static_cast<size_t>(B) * W);
+  const int B = o.batch_size, S = nf + nl;
   TrainLoopSpec spec;
   loop_basics(spec, o, LmmNetwork::kStepper);
   spec.terms = {"xval", "zval", "xvel", "zvel"};
@@ -403,24 +389,22 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
   spec.signature = o.signature(LmmNetwork::kStepper) +
                    fmt::format(" frames={} data={:08x} latent={:08x}", d.frames, d.fingerprint,
                                crc32(lat.values.data(), lat.values.size() * sizeof(float)));
+  // The rollout without an op graph (train/torch/lmm_fused_step.h); its
+  // states are step-major [W, B, S].
+  StepperRollout rollout(stepper, B, W, nf, nl, d.dt);
   spec.step = [&](Random& rng, int64_t) {
+    float* g = rollout.truth();
     for (int b = 0; b < B; ++b) {
       const int s = starts[rng.index(static_cast<int>(starts.size()))];
-      for (int w = 0; w < W; ++w) idx[static_cast<size_t>(b) * W + w] = s + w;
+      for (int w = 0; w < W; ++w) {
+        float* row = g + (static_cast<size_t>(w) * B + b) * S;
+        std::copy_n(d.features.row(s + w), nf, row);
+        std::copy_n(lat.values.data() + static_cast<size_t>(s + w) * nl, nl, row + nf);
+      }
     }
-    const Tensor Xg = gather(d.X, idx).view({B, W, nf});
-    const Tensor Zg = gather(Zt, idx).view({B, W, nl});
-    Tensor S = torch::cat({Xg.select(1, 0), Zg.select(1, 0)}, 1);
-    std::vector<Tensor> states = {S};
-    for (int w = 1; w < W; ++w) {
-      S = S + dt * stepper->forward(S);
-      states.push_back(S);
-    }
-    const Tensor T = torch::stack(states, 1);
-    const Tensor Xt = T.narrow(2, 0, nf), Ztil = T.narrow(2, nf, nl);
-    auto fd = [&](const Tensor& t) { return (t.narrow(1, 1, W - 1) - t.narrow(1, 0, W - 1)) / dt; };
-    return torch::stack({2.0f * l1(Xg, Xt), 15.0f * l1(Zg, Ztil), 0.2f * l1(fd(Xg), fd(Xt)), 1.5f * l1(fd(Zg), fd(Ztil))});
+    return rollout.forward();
   };
+  spec.backward = [&] { rollout.backward(); };
   spdlog::info("lmm stepper: {} windows of {} frames, {} -> {}", starts.size(), W, nf + nl, nf + nl);
   const LmmTrainReport r = report_of(LmmNetwork::kStepper, run_train_loop(spec, out_dir, resume));
   write_nnet(out_dir + "/stepper.bin", to_flat_net(stepper));
@@ -429,7 +413,6 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
 
 LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const std::string& out_dir, bool resume) {
   HoldenLatent lat = load_latent_for(d, out_dir, "projector");
-  const Tensor Zt = torch::from_blob(lat.values.data(), {d.frames, d.sizes.latent}, torch::kFloat32);
   torch::manual_seed(mix_seed(o.seed, 3));
   Mlp projector = make_lmm_projector(o.architecture, d.sizes);
   const int nf = d.features.dims, nl = d.sizes.latent;
@@ -448,8 +431,6 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   std::vector<SearchResult> found;
 
   const int B = o.batch_size;
-  std::vector<float> xhat(static_cast<size_t>(B) * nf), dist(B);
-  std::vector<int64_t> nearest(B);
   TrainLoopSpec spec;
   loop_basics(spec, o, LmmNetwork::kProjector);
   spec.terms = {"xval", "zval", "dist"};
@@ -458,29 +439,30 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   spec.signature = o.signature(LmmNetwork::kProjector) +
                    fmt::format(" frames={} data={:08x} latent={:08x}", d.frames, d.fingerprint,
                                crc32(lat.values.data(), lat.values.size() * sizeof(float)));
+  ProjectorStep fused(projector, B, nf, nl);  // no op graph (train/torch/lmm_fused_step.h)
   spec.step = [&](Random& rng, int64_t) {
     // A frame's features plus noise of a random size; the target is the
     // database's exact nearest frame to the noisy query (the KD-tree's answer,
     // found for the whole batch at once: train/torch/nearest.h).
+    float* xhat = fused.query();
     for (int b = 0; b < B; ++b) {
       const float* x = d.features.row(rng.index(d.frames));
       const float sigma = static_cast<float>(rng.uniform());
-      float* q = xhat.data() + static_cast<size_t>(b) * nf;
+      float* q = xhat + static_cast<size_t>(b) * nf;
       for (int c = 0; c < nf; ++c) q[c] = x[c] + noise_std[c] * sigma * static_cast<float>(rng.normal());
     }
-    nearest_of.search(xhat.data(), B, found);
+    nearest_of.search(xhat, B, found);
+    float* target = fused.target();
+    float* dist = fused.distance();
     for (int b = 0; b < B; ++b) {
-      nearest[b] = found[b].frame;
-      dist[b] = std::sqrt(found[b].cost);
+      const int f = static_cast<int>(found[b].frame);
+      dist[b] = static_cast<float>(std::sqrt(found[b].cost));
+      std::copy_n(d.features.row(f), nf, target + static_cast<size_t>(b) * (nf + nl));
+      std::copy_n(lat.values.data() + static_cast<size_t>(f) * nl, nl, target + static_cast<size_t>(b) * (nf + nl) + nf);
     }
-    const Tensor Xhat = torch::from_blob(xhat.data(), {B, nf}, torch::kFloat32);
-    const Tensor Dg = torch::from_blob(dist.data(), {B}, torch::kFloat32);
-    const Tensor Xg = gather(d.X, nearest), Zg = gather(Zt, nearest);
-    const Tensor out = projector->forward(Xhat);
-    const Tensor Xt = out.narrow(1, 0, nf), Ztil = out.narrow(1, nf, nl);
-    const Tensor Dt = torch::sqrt((Xhat - Xt).square().sum(-1) + 1e-12);
-    return torch::stack({1.0f * l1(Xg, Xt), 9.0f * l1(Zg, Ztil), 0.2f * l1(Dg, Dt)});
+    return fused.forward();
   };
+  spec.backward = [&] { fused.backward(); };
   spdlog::info("lmm projector: {} frames, {} -> {}", d.frames, nf, nf + nl);
   const LmmTrainReport r = report_of(LmmNetwork::kProjector, run_train_loop(spec, out_dir, resume));
   write_nnet(out_dir + "/projector.bin", to_flat_net(projector));

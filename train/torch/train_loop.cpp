@@ -137,7 +137,11 @@ TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, 
     }
     t_forward += seconds_since(tick);
     tick = Clock::now();
-    terms.sum().backward();
+    if (spec.backward) {
+      spec.backward();
+    } else {
+      terms.sum().backward();
+    }
     t_backward += seconds_since(tick);
     tick = Clock::now();
     const float lr = spec.learning_rate(step);

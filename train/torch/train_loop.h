@@ -35,6 +35,11 @@ struct TrainLoopSpec {
   std::vector<NamedBuffer> buffers;  // saved with the checkpoint (normalisation)
   // The weighted loss terms [terms] of one batch; the loop sums and backprops.
   std::function<torch::Tensor(Random&, int64_t step)> step;
+  // When set, the trainer computes the gradient of the summed terms itself:
+  // the loop calls this after `step` instead of terms.sum().backward(), and
+  // it adds dL/dparameter to the parameters' .grad (views into the flat
+  // gradient buffer). `step` then returns the terms without a graph.
+  std::function<void()> backward;
 };
 
 struct TrainLoopResult {
