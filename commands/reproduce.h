@@ -38,7 +38,8 @@
 // and whose outputs exist is skipped; any other is redone from scratch, and so
 // is everything downstream of it, because its key changes with its inputs'.
 // Stages are deterministic (same key, same bytes), so a chained key stands for
-// the content of its outputs. Evaluation (seconds) always reruns.
+// the content of its outputs. Evaluation always reruns (a minute for one
+// seed of quick, a few for three).
 //
 // The `reproduce:` section's settings (ReproduceSettings) are LibTorch-free, in
 // eval/reproduce.h; run_reproduce() exists only in builds with LibTorch.

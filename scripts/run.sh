@@ -3,7 +3,8 @@
 # embedded procedural capture with the `quick` preset (`trajaug reproduce`):
 # the Original, Manual and TrajAug datasets, DeepPhase phases, MANN and the LMM
 # networks trained on each, every controller steered with the test sets, and
-# Table 1 with the coverage and the figures. Under an hour on 2 cores.
+# Table 1 with the coverage and the figures. About 20 minutes on 2 cores
+# (docs/RESULTS.md; the stages run two at a time, `reproduce --jobs`).
 #
 # Output goes to ${TRAJAUG_OUT:-out/quick}; TRAJAUG_CONFIG picks another preset
 # (configs/tiny.yaml runs the chain in a couple of minutes). A rerun redoes only

@@ -142,10 +142,14 @@ class StageCosts {
   }
   double phases(const std::string& db, double epochs) const { return frames(db) * (1.1e-3 * epochs + 0.45e-3); }
   double mann(const std::string& db, double epochs) const { return frames(db) * 0.65e-3 * epochs; }
-  static double lmm(const LmmTrainOptions& o, double from, double to) {
+  // The LMM from budget fraction `from` to `to`: the decompressor's new
+  // iterations, the stepper's and projector's all, and the feature building
+  // and the projector's nearest-frame search, which grow with the frames.
+  double lmm(const std::string& db, const LmmTrainOptions& o, double from, double to) const {
     const auto n = [&](LmmNetwork k) { return static_cast<double>(o.iterations[static_cast<int>(k)]); };
-    return (to - from) * n(LmmNetwork::kDecompressor) * 15e-3 +
-           to * (n(LmmNetwork::kStepper) * 22e-3 + n(LmmNetwork::kProjector) * 6e-3);
+    return (to - from) * n(LmmNetwork::kDecompressor) * 10e-3 +
+           to * (n(LmmNetwork::kStepper) * 17e-3 + n(LmmNetwork::kProjector) * 8e-3) +
+           frames(db) * (0.1e-3 + 0.37e-3 * to);
   }
 
  private:
@@ -365,8 +369,8 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
                        }
                        write_training_record(dir + "/" + record_name, rows);
                      },
-                     [&, f, from = previous_dir.empty() ? 0.0 : previous_fraction] {
-                       return StageCosts::lmm(config.lmm, from, f);
+                     [&, costs, d, f, from = previous_dir.empty() ? 0.0 : previous_fraction] {
+                       return costs->lmm(d.path, config.lmm, from, f);
                      }});
           previous_stage = name;
           previous_fraction = f;
