@@ -192,14 +192,7 @@ void BM_DecompressorIteration(benchmark::State& state) {
   ll.latent = nl;
   ll.parents = kLafanParents;
   ll.dt = kDt;
-  ll.out_cols = pl.size();
-  ll.out_pos = pl.positions().offset;
-  ll.out_txy = pl.rotations().offset;
-  ll.out_vel = pl.velocities().offset;
-  ll.out_ang = pl.angular_velocities().offset;
-  ll.out_rvel = pl.root_velocity().offset;
-  ll.out_rang = pl.root_angular_velocity().offset;
-  ll.out_con = pl.contacts().offset;
+  ll.set_outputs(pl);
   ll.y_cols = cols;
   ll.y_lpos = o_lpos;
   ll.y_ltxy = o_ltxy;

@@ -6,24 +6,13 @@
 #include <string>
 
 #include "eval/claims.h"
+#include "tests/table1_fixture.h"
 
 namespace trajaug {
 namespace {
 
 Table1Run scored(const std::string& d, const std::string& c, const std::string& s, uint64_t seed, double fs, double r) {
-  Table1Run run;
-  run.dataset = d;
-  run.controller = c;
-  run.test_set = s;
-  run.seed = seed;
-  run.ok = true;
-  run.score.test_set = s;
-  run.score.foot_skating.metres_per_frame_30hz = fs;
-  run.score.responsiveness.mean_delay_s = r;
-  run.score.responsiveness.turns = 4;
-  run.score.responsiveness.completed = 4;
-  run.score.follow.follows = true;
-  return run;
+  return test_fixture::scored_run(d, c, s, seed, fs, r, 4);
 }
 
 // MANN only, walk and strafe, three seeds: `fs[dataset][set]` per seed, R 0.3

@@ -7,6 +7,7 @@
 #include "eval/controller_run.h"
 #include "eval/reproduce.h"
 #include "eval/table1.h"
+#include "tests/table1_fixture.h"
 #include "motion/bvh.h"
 #include "motion/database_export.h"
 #include "motion/error.h"
@@ -125,20 +126,7 @@ TEST(ControllerRun, StartPoseAndBvhOfARun) {
 // --- Table 1.
 
 Table1Run scored(const std::string& d, const std::string& c, const std::string& s, uint64_t seed, double fs, double r) {
-  Table1Run run;
-  run.dataset = d;
-  run.controller = c;
-  run.test_set = s;
-  run.seed = seed;
-  run.ok = true;
-  run.score.test_set = s;
-  run.score.foot_skating.metres_per_frame_30hz = fs;
-  run.score.responsiveness.mean_delay_s = r;
-  run.score.responsiveness.turns = 4;
-  run.score.responsiveness.completed = 3;
-  run.score.responsiveness.not_completed = 1;
-  run.score.follow.follows = true;
-  return run;
+  return test_fixture::scored_run(d, c, s, seed, fs, r, 3);
 }
 
 TEST(Table1, MeanAndStdOverSeedsInEveryFormat) {

@@ -12,6 +12,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "models/lmm_pose_layout.h"
+
 namespace trajaug {
 
 // Decompressor + compressor on B two-frame windows (rows 2b, 2b + 1 of a
@@ -23,6 +25,17 @@ struct DecompressorLossLayout {
   float dt = 1.0f / 60.0f;   // s between the window's frames
   // The decompressor's output (the pose layout).
   int out_cols = 0, out_pos = 0, out_txy = 0, out_vel = 0, out_ang = 0, out_rvel = 0, out_rang = 0, out_con = 0;
+  // Sets out_* from the pose layout the decompressor writes.
+  void set_outputs(const LmmPoseLayout& pl) {
+    out_cols = pl.size();
+    out_pos = pl.positions().offset;
+    out_txy = pl.rotations().offset;
+    out_vel = pl.velocities().offset;
+    out_ang = pl.angular_velocities().offset;
+    out_rvel = pl.root_velocity().offset;
+    out_rang = pl.root_angular_velocity().offset;
+    out_con = pl.contacts().offset;
+  }
   // The ground truth in a row of Y (local, character space, root, contacts,
   // character-space rotation matrices [nb*9]).
   int y_cols = 0, y_lpos = 0, y_ltxy = 0, y_lvel = 0, y_lang = 0, y_cpos = 0, y_cvel = 0, y_cang = 0, y_rvel = 0,

@@ -272,14 +272,7 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   ll.latent = nl;
   ll.parents = d.parents;
   ll.dt = d.dt;
-  ll.out_cols = d.sizes.decompressor_outputs();
-  ll.out_pos = pl.positions().offset;
-  ll.out_txy = pl.rotations().offset;
-  ll.out_vel = pl.velocities().offset;
-  ll.out_ang = pl.angular_velocities().offset;
-  ll.out_rvel = pl.root_velocity().offset;
-  ll.out_rang = pl.root_angular_velocity().offset;
-  ll.out_con = pl.contacts().offset;
+  ll.set_outputs(pl);
   ll.y_cols = d.cols;
   ll.y_lpos = d.o_lpos;
   ll.y_ltxy = d.o_ltxy;
