@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(trajaug VERSION 0.1.0 LANGUAGES CXX)
+project(trajaug VERSION 0.2.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -62,6 +62,8 @@ target_link_libraries(trajaug_synth PUBLIC trajaug_motion)
 # simulation, springs, inertialization, root motion, features and their search.
 trajaug_library(trajaug_control control)
 target_link_libraries(trajaug_control PUBLIC trajaug_motion)
+# The search's vector costs must round as its scalar oracle does: no fused multiply-add.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/control/feature_search.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 trajaug_library(trajaug_augment augment)
 target_link_libraries(trajaug_augment PUBLIC trajaug_control trajaug_motion)
 # Run-time network evaluation on Eigen (the LibTorch training side arrives with train/).

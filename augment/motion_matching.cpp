@@ -10,7 +10,7 @@ namespace trajaug {
 MotionMatchingOptions MotionMatchingOptions::from_yaml(const YamlMap& m, MotionMatchingOptions d) {
   m.expect_keys({"features", "simulation", "search_interval_s", "inertialization_halflife_s", "ignore_range_end",
                  "ignore_surrounding", "transition_cost", "force_velocity_change_mps2", "force_rotation_change_rps",
-                 "clamp_distance_m", "clamp_angle_rad", "foot_lock"});
+                 "clamp_distance_m", "clamp_angle_rad", "pin_planted_feet", "foot_lock"});
   d.foot_lock = FootLockOptions::from_yaml(m.map("foot_lock"), d.foot_lock);
   if (m.has("features")) d.features = FeatureSchema::from_yaml(m.map("features"));
   d.simulation = SimulationOptions::from_yaml(m.map("simulation"), d.simulation);
@@ -28,6 +28,7 @@ MotionMatchingOptions MotionMatchingOptions::from_yaml(const YamlMap& m, MotionM
   d.force_rotation_change_rps = f("force_rotation_change_rps", d.force_rotation_change_rps, 0.0, 1e6);
   d.simulation.clamp_distance_m = f("clamp_distance_m", d.simulation.clamp_distance_m, 0.0, 100.0);
   d.clamp_angle_rad = f("clamp_angle_rad", d.clamp_angle_rad, 0.0, 3.1415927);
+  d.pin_planted_feet = m.boolean("pin_planted_feet", d.pin_planted_feet);
   return d;
 }
 
@@ -50,6 +51,10 @@ MotionMatchingController::MotionMatchingController(const MotionMatchingData& dat
   pose_.contacts.resize(data_.db.num_contacts());
   raw_query_.resize(data_.features.dims);
   query_.resize(data_.features.dims);
+  for (auto* v : {&world_pos_, &clip_now_, &clip_before_, &scratch_vel_, &scratch_angvel_}) v->resize(nb);
+  world_rot_.resize(nb);
+  scratch_rot_.resize(nb);
+  last_contacts_.resize(data_.db.skeleton.roles.contacts.size());
   reset_to_frame(data_.index->candidates().front(), Vec3::Zero(), Quat::Identity());
 }
 
@@ -88,6 +93,7 @@ void MotionMatchingController::reset_to_frame(int frame, const Vec3& root_positi
   last_gait_class_ = -1;
   transitions_ = 0;
   foot_locker_.reset();
+  have_last_contacts_ = false;
   out_ = pose_;
 }
 
@@ -220,10 +226,47 @@ const Pose& MotionMatchingController::advance(const ControlInput& input, const s
   pose_.angular_velocities[0] = motion.angular_velocity;
   step_root(motion, o.simulation, pose_.positions[0], pose_.rotations[0], sim_);
   clamp_simulation_rotation(sim_, pose_.rotations[0], o.clamp_angle_rad);
+  if (o.pin_planted_feet) pin_planted_feet();
   for (int c = 0; c < db.num_contacts(); ++c) pose_.contacts[c] = db.contact(frame_, c) ? 1 : 0;
   out_ = pose_;
   foot_locker_.apply(out_, o.foot_lock, dt);
   return out_;
+}
+
+void MotionMatchingController::pin_planted_feet() {
+  const MotionDatabase& db = data_.db;
+  const std::vector<ContactJoint>& joints = db.skeleton.roles.contacts;
+  if (joints.empty()) return;
+  forward_kinematics(db.skeleton.parents, pose_.positions.data(), pose_.rotations.data(), world_pos_.data(),
+                     world_rot_.data());
+  const ClipRange& range = db.ranges[data_.range_of_frame[frame_]];
+  if (have_last_contacts_ && frame_ > range.start) {
+    // The clip's own motion of each joint from frame_ - 1 to frame_, turned from
+    // the database's ground frame into the character's (yaw of the root).
+    database_world(db, frame_, clip_now_.data(), scratch_rot_.data(), scratch_vel_.data(), scratch_angvel_.data());
+    const Quat to_character = pose_.rotations[0] * scratch_rot_[0].conjugate();
+    database_world(db, frame_ - 1, clip_before_.data(), scratch_rot_.data(), scratch_vel_.data(), scratch_angvel_.data());
+    Vec3 slide = Vec3::Zero();
+    int planted = 0;
+    for (size_t c = 0; c < joints.size(); ++c) {
+      const int j = joints[c].joint;
+      const float h = joints[c].height_threshold_m;
+      if (world_pos_[j].y() >= h || last_contacts_[c].y() >= h) continue;
+      const Vec3 shown = world_pos_[j] - last_contacts_[c];
+      const Vec3 own = to_character * (clip_now_[j] - clip_before_[j]);
+      slide += shown - own;
+      ++planted;
+    }
+    if (planted > 0) {
+      slide /= static_cast<float>(planted);
+      const Vec3 shift(-slide.x(), 0.0f, -slide.z());
+      pose_.positions[0] += shift;
+      for (Vec3& p : world_pos_) p += shift;
+      step_root(RootMotion{}, data_.options.simulation, pose_.positions[0], pose_.rotations[0], sim_);  // re-clamp
+    }
+  }
+  for (size_t c = 0; c < joints.size(); ++c) last_contacts_[c] = world_pos_[joints[c].joint];
+  have_last_contacts_ = true;
 }
 
 }  // namespace trajaug

@@ -36,7 +36,14 @@ struct MotionMatchingOptions {
   // The simulation stays within simulation.clamp_distance_m of the character
   // (every controller's clamp) and within this angle of its facing (MM only).
   float clamp_angle_rad = 1.5707963f;
-  FootLockOptions foot_lock;       // post-process of the output pose (section `foot_lock:`)
+  // Planted feet stay put without IK: while a contact joint is on the ground
+  // (under its Eq. (5) height threshold) in this frame and the last, the
+  // character root's ground position is shifted by the mean of what those
+  // joints slid beyond the playing clip's own foot motion (a transition's
+  // blend otherwise drags planted feet). Only the root moves; every joint is
+  // the animation's. docs/AUGMENTATION.md has the measurements.
+  bool pin_planted_feet = true;
+  FootLockOptions foot_lock;       // IK post-process of the output pose (section `foot_lock:`; off by default)
 
   // Section `motion_matching:` (keys as the fields; `features:` and
   // `simulation:` subsections). `clamp_distance_m` is still read here too, as
@@ -100,6 +107,13 @@ class MotionMatchingController : public Controller {
   std::vector<Vec3> traj_pos_;
   std::vector<Quat> traj_rot_;
   RootVelocityBlend root_blend_;
+  // pin_planted_feet: world positions of the shown pose, of the playing clip's
+  // frame and the one before it, and the contact joints' shown positions last frame.
+  void pin_planted_feet();
+  std::vector<Vec3> world_pos_, clip_now_, clip_before_, last_contacts_;
+  std::vector<Quat> world_rot_, scratch_rot_;
+  std::vector<Vec3> scratch_vel_, scratch_angvel_;
+  bool have_last_contacts_ = false;
 };
 
 }  // namespace trajaug

@@ -59,4 +59,10 @@ AugmentResult augment_with_config(const MotionDatabase& source, const Config& co
   return r;
 }
 
+AugmentSummary augment_file_with_config(const MotionDatabase& source, const Config& config, const std::string& path) {
+  AugmentOptions ao = config.augment;
+  ao.threads = config.threads;
+  return augment_to_file(source, ao, path);
+}
+
 }  // namespace trajaug

@@ -32,5 +32,8 @@ TestSet choose_test_set(const Config& config, const std::string& name, const std
 // The config's augmentation of `source` on config.threads workers, with its
 // normalisation stored (save it with save_augmented or save_tadb).
 AugmentResult augment_with_config(const MotionDatabase& source, const Config& config);
+// The same streamed to PATH (augment/synthesis.h augment_to_file): the bytes
+// augment_with_config + save_augmented would write, in bounded memory.
+AugmentSummary augment_file_with_config(const MotionDatabase& source, const Config& config, const std::string& path);
 
 }  // namespace trajaug

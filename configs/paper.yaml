@@ -16,13 +16,21 @@ augment:
   size_multiplier: 10.0
   include_original: true
   segment_frames: 7200
-  parts:
-    - name: balanced
-      fraction: 0.5
-      class_weights: {idle_forward: 1, idle_strafe: 1, walk_forward: 1, walk_strafe: 1, run_forward: 1, run_strafe: 1}
-    - name: forward
-      fraction: 0.5
-      class_weights: {idle_forward: 1, idle_strafe: 0, walk_forward: 1, walk_strafe: 0, run_forward: 1, run_strafe: 0}
+  # What the windows ask for is decided by what the source lacks: source +
+  # synthesized frames approach uniform directions of travel within walk and
+  # run, with these gait shares (docs/AUGMENTATION.md). The paper's fixed mix
+  # is `sampling: parts` with the parts below uncommented.
+  sampling: coverage
+  target:
+    direction_bins: 12
+    gait_shares: {idle: 0.1, walk: 0.45, run: 0.45}
+  # parts:
+  #   - name: balanced
+  #     fraction: 0.5
+  #     class_weights: {idle_forward: 1, idle_strafe: 1, walk_forward: 1, walk_strafe: 1, run_forward: 1, run_strafe: 1}
+  #   - name: forward
+  #     fraction: 0.5
+  #     class_weights: {idle_forward: 1, idle_strafe: 0, walk_forward: 1, walk_strafe: 0, run_forward: 1, run_strafe: 0}
 lmm:
   # DESIGN.md / the paper: compressor 5, decompressor 3, stepper 4, projector 6
   # hidden layers of 512; latent 32; RAdam, lr 1e-3 x 0.99 every 1000 iterations.

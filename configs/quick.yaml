@@ -17,14 +17,22 @@ augment:
   size_multiplier: 5.0
   include_original: true
   segment_frames: 7200
-  parts:
-    # The paper composes a fully balanced part and a forward-biased part (section 5.1).
-    - name: balanced
-      fraction: 0.6
-      class_weights: {idle_forward: 1, idle_strafe: 1, walk_forward: 1, walk_strafe: 1, run_forward: 1, run_strafe: 1}
-    - name: forward
-      fraction: 0.4
-      class_weights: {idle_forward: 1, idle_strafe: 0, walk_forward: 1, walk_strafe: 0, run_forward: 1, run_strafe: 0}
+  # What the windows ask for is decided by what the source lacks: source +
+  # synthesized frames approach uniform directions of travel within walk and
+  # run, with these gait shares (docs/AUGMENTATION.md). The paper's fixed mix
+  # is `sampling: parts` with the parts below uncommented.
+  sampling: coverage
+  target:
+    direction_bins: 12
+    gait_shares: {idle: 0.1, walk: 0.45, run: 0.45}
+  # parts:
+  #   # The paper composes a fully balanced part and a forward-biased part (section 5.1).
+  #   - name: balanced
+  #     fraction: 0.6
+  #     class_weights: {idle_forward: 1, idle_strafe: 1, walk_forward: 1, walk_strafe: 1, run_forward: 1, run_strafe: 1}
+  #   - name: forward
+  #     fraction: 0.4
+  #     class_weights: {idle_forward: 1, idle_strafe: 0, walk_forward: 1, walk_strafe: 0, run_forward: 1, run_strafe: 0}
 lmm:
   # The reference nets' shapes, trained briefly (docs/TRAINING.md has the rates).
   preset: holden

@@ -78,6 +78,21 @@ std::optional<Problem> find_problem(const ControlOptions& o) {
     return Problem{"total_frames", fmt::format("value {} is out of range [1, {}]", o.total_frames, kMaxTotalFrames)};
   }
   if ((p = range("path_sample_step_w", o.path_sample_step_w, 1e-4, 1.0))) return p;
+  if (!o.cell_weights.empty()) {
+    if (o.direction_bins < 1 || o.direction_bins > 360) {
+      return Problem{"direction_bins", fmt::format("value {} is out of range [1, 360]", o.direction_bins)};
+    }
+    if (o.cell_weights.size() != static_cast<size_t>(1 + 2 * o.direction_bins)) {
+      return Problem{"cell_weights", fmt::format("{} weights for {} direction bins; expected {}", o.cell_weights.size(),
+                                                 o.direction_bins, 1 + 2 * o.direction_bins)};
+    }
+    double sum = 0.0;
+    for (double w : o.cell_weights) {
+      if (!std::isfinite(w) || w < 0.0) return Problem{"cell_weights", fmt::format("weight {} is not >= 0", w)};
+      sum += w;
+    }
+    if (!(sum > 0.0)) return Problem{"cell_weights", "all weights are zero"};
+  }
   return std::nullopt;
 }
 
@@ -88,23 +103,23 @@ void spring(double& x, double& v, double goal, double halflife_s, double dt) {
   if (goal == 0.0 && std::abs(x) < 1e-4 && std::abs(v) < 1e-4) x = v = 0.0;
 }
 
-ControlWindow draw_window(const ControlOptions& o, Random& rng, int start) {
-  ControlWindow win;
-  win.start_frame = start;
-  win.num_frames = o.window_min_frames + rng.index(o.window_max_frames - o.window_min_frames + 1);
+// Index drawn from non-negative weights (the last positive one catches rounding at the top).
+int draw_weighted(const double* weights, int n, Random& rng) {
   double sum = 0.0;
-  for (double wt : o.class_weights) sum += wt;
+  for (int k = 0; k < n; ++k) sum += weights[k];
   const double pick = rng.uniform() * sum;
   double acc = 0.0;
-  win.gait_class = -1;
-  for (int c = 0; c < kNumControlClasses; ++c) {
-    if (o.class_weights[c] <= 0.0) continue;
-    acc += o.class_weights[c];
-    win.gait_class = c;  // the last positive class catches rounding at the top
+  int chosen = -1;
+  for (int k = 0; k < n; ++k) {
+    if (weights[k] <= 0.0) continue;
+    acc += weights[k];
+    chosen = k;
     if (pick < acc) break;
   }
-  const double q = rng.uniform();
-  const ControlGait gait = static_cast<ControlGait>(win.gait_class / 2);
+  return chosen;
+}
+
+void draw_speed(const ControlOptions& o, ControlGait gait, double q, ControlWindow& win) {
   if (gait == ControlGait::kWalk) {
     win.speed_mps = o.w * (o.walk_speed_min_w + (o.walk_speed_max_w - o.walk_speed_min_w) * q);
     win.magnitude = o.walk_magnitude_min + (o.walk_magnitude_max - o.walk_magnitude_min) *
@@ -113,6 +128,30 @@ ControlWindow draw_window(const ControlOptions& o, Random& rng, int start) {
     win.speed_mps = o.w * (o.run_speed_min_w + (o.run_speed_max_w - o.run_speed_min_w) * q);
     win.magnitude = o.run_magnitude;
   }
+}
+
+ControlWindow draw_cell_window(const ControlOptions& o, Random& rng, int start) {
+  ControlWindow win;
+  win.start_frame = start;
+  win.num_frames = o.window_min_frames + rng.index(o.window_max_frames - o.window_min_frames + 1);
+  win.cell = draw_weighted(o.cell_weights.data(), static_cast<int>(o.cell_weights.size()), rng);
+  const int gait = win.cell == 0 ? 0 : 1 + (win.cell - 1) / o.direction_bins;
+  const int sector = win.cell == 0 ? 0 : (win.cell - 1) % o.direction_bins;
+  draw_speed(o, static_cast<ControlGait>(gait), rng.uniform(), win);
+  const double width = kTwoPi / o.direction_bins;
+  win.direction_rad = width * sector + width * (rng.uniform() - 0.5);
+  const bool strafe = gait != 0 && sector != 0;
+  win.gait_class = gait * 2 + (strafe ? 1 : 0);
+  return win;
+}
+
+ControlWindow draw_window(const ControlOptions& o, Random& rng, int start) {
+  if (!o.cell_weights.empty()) return draw_cell_window(o, rng, start);
+  ControlWindow win;
+  win.start_frame = start;
+  win.num_frames = o.window_min_frames + rng.index(o.window_max_frames - o.window_min_frames + 1);
+  win.gait_class = draw_weighted(o.class_weights, kNumControlClasses, rng);
+  draw_speed(o, static_cast<ControlGait>(win.gait_class / 2), rng.uniform(), win);
   win.facing_rad = rng.uniform(0.0, kTwoPi);
   return win;
 }
@@ -234,7 +273,13 @@ GeneratedControls generate_controls_detailed(const ControlOptions& o) {
     c.style = static_cast<ControlStyle>(win.gait_class % 2);
     const double magnitude = std::clamp(mag, 0.0, 1.0);
     c.stick = to_world(dir * magnitude);
-    if (c.style == ControlStyle::kStrafe) {
+    if (c.style == ControlStyle::kStrafe && win.cell >= 0) {
+      // Travel at direction_rad to the facing: the facing is the stick direction turned by -direction.
+      if (moving && magnitude > 0.0) {
+        const double cs = std::cos(win.direction_rad), sn = std::sin(win.direction_rad);
+        facing = Vec2d(cs * dir.x() - sn * dir.y(), sn * dir.x() + cs * dir.y());
+      }
+    } else if (c.style == ControlStyle::kStrafe) {
       facing = held;
     } else if (moving && magnitude > 0.0) {
       facing = dir;
@@ -254,13 +299,23 @@ ControlTrajectory generate_controls(const ControlOptions& options) {
   return std::move(generate_controls_detailed(options).trajectory);
 }
 
-std::string controls_csv(const ControlTrajectory& t) {
+std::string controls_csv_header() {
   std::string out = "frame,path_x,path_z,stick_x,stick_z,magnitude";
   for (const char* name : kClassNames) out += fmt::format(",{}", name);
   out += ",facing_x,facing_z\n";
+  return out;
+}
+
+std::string controls_csv(const ControlTrajectory& t) {
+  std::string out = controls_csv_header();
+  append_controls_csv_rows(out, t, 0);
+  return out;
+}
+
+void append_controls_csv_rows(std::string& out, const ControlTrajectory& t, int64_t first_frame) {
   for (int i = 0; i < t.num_frames(); ++i) {
     const ControlInput& c = t.inputs[static_cast<size_t>(i)];
-    out += fmt::format("{}", i);
+    out += fmt::format("{}", first_frame + i);
     const Vec3 p = t.path.empty() ? Vec3::Zero() : t.path[static_cast<size_t>(i)];
     put(out, p.x());
     put(out, p.z());
@@ -272,7 +327,6 @@ std::string controls_csv(const ControlTrajectory& t) {
     put(out, c.facing.z());
     out += '\n';
   }
-  return out;
 }
 
 void write_controls_csv(const std::string& path, const ControlTrajectory& trajectory) {

@@ -32,6 +32,16 @@
 //   sideways and backward motion evenly) or the path tangent at the window's
 //   first frame (strafe_facing: path_tangent). Frame 0 starts facing the path
 //   tangent at s = 0.
+// Cell mode (coverage-targeted augmentation, augment/coverage_target.h): when
+// `cell_weights` is not empty, a window draws, in this order, N; its cell c ~
+// cell_weights (0 = idle; 1 + (gait - 1) * direction_bins + sector for walk
+// and run); the speed draw q; a direction of travel relative to the facing,
+// phi ~ U[centre - width/2, centre + width/2) of the sector (drawn for idle
+// cells too, unused). Sector 0 windows are forward windows (facing follows the
+// stick); other sectors are strafe windows whose facing turns with the path so
+// that the character travels at phi to its facing (0 = ahead, + = to its
+// left) at every frame it moves: facing = the stick direction turned by -phi.
+// class_weights and strafe_facing are not used in cell mode.
 // The path starts with `segments` segments (stream 0 of the seed) and grows by
 // `segments` more, from the same stream, whenever s would run past its end.
 // Window draws use stream 1, so the path never depends on the window options.
@@ -71,6 +81,10 @@ struct ControlOptions {
   double fps = 60.0;
   int total_frames = 36000;  // 10 minutes at 60 Hz
   double path_sample_step_w = 0.01;  // arc-length table step, in units of w
+  // Cell mode (set by augmentation, not read from a config): window weights
+  // over 1 + 2 * direction_bins cells; empty = class mode.
+  std::vector<double> cell_weights;
+  int direction_bins = 12;
 
   // A `controls:` config section. Keys (all optional, defaults from `defaults`):
   // seed, w, r1_min_w, r1_max_w, r2_min_w, r2_max_w, segments, window_min_frames,
@@ -95,6 +109,8 @@ struct ControlWindow {
   double speed_mps = 0.0;   // target path speed
   double magnitude = 0.0;   // target stick magnitude
   double facing_rad = 0.0;  // the random strafe facing draw (angle in the path plane)
+  int cell = -1;            // cell mode: the drawn cell; -1 in class mode
+  double direction_rad = 0.0;  // cell mode: travel direction relative to the facing (strafe windows)
 };
 
 struct GeneratedControls {
@@ -117,6 +133,10 @@ ControlTrajectory generate_controls(const ControlOptions& options);
 // the six one-hot columns (control_class_name order), facing_x, facing_z.
 // Fixed 6-decimal format, '\n' line ends.
 std::string controls_csv(const ControlTrajectory& trajectory);
+// The same in pieces: the header line, then each trajectory's rows with frame
+// numbers starting at `first_frame` (controls_csv = header + rows from 0).
+std::string controls_csv_header();
+void append_controls_csv_rows(std::string& out, const ControlTrajectory& trajectory, int64_t first_frame);
 void write_controls_csv(const std::string& path, const ControlTrajectory& trajectory);
 
 // Figure 2a data: the first `count` raw segments (all when count < 0), one row

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "motion/error.h"
 #include "motion/gait_label.h"
@@ -103,6 +104,64 @@ void FeatureMatrix::validate() const {
   }
 }
 
+FeatureStatistics::FeatureStatistics(FeatureSchema schema) : schema_(std::move(schema)) {
+  sum_.assign(static_cast<size_t>(schema_.dims()), 0.0);
+  sum_sq_.assign(sum_.size(), 0.0);
+}
+
+void FeatureStatistics::add(const MotionDatabase& part) {
+  if (part.num_frames == 0) return;
+  const std::vector<float> raw = compute_raw_features(part, schema_);
+  add_raw(raw.data(), part.num_frames);
+}
+
+void FeatureStatistics::add_raw(const float* raw, int frames) {
+  const size_t dims = sum_.size();
+  for (int f = 0; f < frames; ++f) {
+    const float* row = raw + static_cast<size_t>(f) * dims;
+    for (size_t c = 0; c < dims; ++c) {
+      const double x = row[c];
+      sum_[c] += x;
+      sum_sq_[c] += x * x;
+    }
+  }
+  frames_ += frames;
+}
+
+FeatureNormalisation FeatureStatistics::normalisation() const {
+  if (frames_ == 0) fail("features: no frames to compute the normalisation from");
+  FeatureNormalisation n;
+  for (const auto& b : schema_.blocks) {
+    n.blocks.push_back(static_cast<uint8_t>(b.block));
+    n.weights.push_back(b.weight);
+  }
+  n.trajectory_offsets.assign(schema_.trajectory_offsets.begin(), schema_.trajectory_offsets.end());
+  const size_t dims = sum_.size();
+  n.offset.resize(dims);
+  n.scale.resize(dims);
+  const double count = static_cast<double>(frames_);
+  int col = 0;
+  for (const auto& spec : schema_.blocks) {
+    const int w = schema_.block_size(spec.block);
+    double std_sum = 0.0;
+    for (int c = col; c < col + w; ++c) {
+      const double mean = sum_[static_cast<size_t>(c)] / count;
+      std_sum += std::sqrt(std::max(0.0, sum_sq_[static_cast<size_t>(c)] / count - mean * mean));
+    }
+    const double block_std = std_sum / w;
+    if (!(block_std > 1e-8)) {
+      fail("features: block '{}' has zero variance over the {} frames of the database; drop it (weight 0) or use "
+           "more varied data", feature_block_name(spec.block), frames_);
+    }
+    for (int c = col; c < col + w; ++c) {
+      n.offset[static_cast<size_t>(c)] = static_cast<float>(sum_[static_cast<size_t>(c)] / count);
+      n.scale[static_cast<size_t>(c)] = static_cast<float>(block_std / spec.weight);
+    }
+    col += w;
+  }
+  return n;
+}
+
 FeatureNormalisation feature_normalisation(const FeatureMatrix& m) {
   FeatureNormalisation n;
   for (const auto& b : m.schema.blocks) {
@@ -125,8 +184,10 @@ bool normalisation_matches(const FeatureNormalisation& n, const FeatureSchema& s
 }
 
 void store_feature_normalisation(MotionDatabase& db, const FeatureSchema& schema) {
-  db.features = FeatureNormalisation{};
-  db.features = feature_normalisation(build_features(db, schema));
+  if (db.num_frames < 2) fail("features: the database has {} frames; at least 2 are needed", db.num_frames);
+  FeatureStatistics stats(schema);
+  stats.add(db);
+  db.features = stats.normalisation();
 }
 
 int database_gait_class(const MotionDatabase& db, int frame) {
@@ -226,35 +287,11 @@ FeatureMatrix build_features(const MotionDatabase& db, const FeatureSchema& sche
     }
     return m;
   }
-  // Per column mean; per block one scale: the mean of its columns' standard
-  // deviations, divided by the block's weight (the reference's normalisation).
-  std::vector<double> mean(m.dims, 0.0), var(m.dims, 0.0);
-  for (int f = 0; f < m.frames; ++f) {
-    for (int c = 0; c < m.dims; ++c) mean[c] += m.values[static_cast<size_t>(f) * m.dims + c];
-  }
-  for (int c = 0; c < m.dims; ++c) mean[c] /= m.frames;
-  for (int f = 0; f < m.frames; ++f) {
-    for (int c = 0; c < m.dims; ++c) {
-      const double d = m.values[static_cast<size_t>(f) * m.dims + c] - mean[c];
-      var[c] += d * d;
-    }
-  }
-  int col = 0;
-  for (const auto& spec : schema.blocks) {
-    const int n = schema.block_size(spec.block);
-    double std_sum = 0.0;
-    for (int c = col; c < col + n; ++c) std_sum += std::sqrt(var[c] / m.frames);
-    const double block_std = std_sum / n;
-    if (!(block_std > 1e-8)) {
-      fail("features: block '{}' has zero variance over the {} frames of the database; drop it (weight 0) or use "
-           "more varied data", feature_block_name(spec.block), m.frames);
-    }
-    for (int c = col; c < col + n; ++c) {
-      m.offset[c] = static_cast<float>(mean[c]);
-      m.scale[c] = static_cast<float>(block_std / spec.weight);
-    }
-    col += n;
-  }
+  FeatureStatistics stats(schema);
+  stats.add_raw(m.values.data(), m.frames);
+  const FeatureNormalisation n = stats.normalisation();
+  m.offset = n.offset;
+  m.scale = n.scale;
   for (int f = 0; f < m.frames; ++f) {
     float* row = m.values.data() + static_cast<size_t>(f) * m.dims;
     for (int c = 0; c < m.dims; ++c) row[c] = (row[c] - m.offset[c]) / m.scale[c];

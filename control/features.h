@@ -71,6 +71,27 @@ FeatureMatrix build_features(const MotionDatabase& db, const FeatureSchema& sche
 // to `schema`.
 FeatureNormalisation feature_normalisation(const FeatureMatrix& features);
 bool normalisation_matches(const FeatureNormalisation& stored, const FeatureSchema& schema);
+// The normalisation statistics, gathered a database (or a part of one: whole
+// ranges) at a time, so a database written in pieces gets the statistics of
+// the whole: per column the mean; per block one scale, the mean of its
+// columns' standard deviations divided by the block's weight (the reference's
+// normalisation). Sums run in double in frame order, so the same frames in any
+// split of parts give the same bits.
+class FeatureStatistics {
+ public:
+  explicit FeatureStatistics(FeatureSchema schema);
+  void add(const MotionDatabase& part);                 // its raw features, every frame
+  void add_raw(const float* raw, int frames);           // rows of schema.dims() raw values
+  int64_t frames() const { return frames_; }
+  // Throws Error naming a block whose standard deviation is zero, or when no frame was added.
+  FeatureNormalisation normalisation() const;
+
+ private:
+  FeatureSchema schema_;
+  int64_t frames_ = 0;
+  std::vector<double> sum_, sum_sq_;
+};
+
 // Computes the features of `db` under `schema` (ignoring any stored statistics)
 // and stores their normalisation in db.features.
 void store_feature_normalisation(MotionDatabase& db, const FeatureSchema& schema);

@@ -1,11 +1,14 @@
 #include "motion/file_io.h"
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
+#include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -38,7 +41,7 @@ std::vector<uint8_t> read_binary_file(const std::string& path, int64_t max_bytes
 }
 
 namespace {
-std::string temp_path(const std::string& path) { return path + ".tmp." + std::to_string(::getpid()); }
+std::string temporary_name(const std::string& path) { return path + ".tmp." + std::to_string(::getpid()); }
 
 // The process id in NAME when NAME is PREFIX followed by digits only, else 0.
 long pid_suffix(const std::string& name, const std::string& prefix) {
@@ -54,30 +57,6 @@ long pid_suffix(const std::string& name, const std::string& prefix) {
 // A process that no longer exists (not "one we may not signal").
 bool process_is_gone(long pid) { return ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH; }
 
-// Writes DATA to PATH.tmp.PID and syncs it; on an error removes it and throws.
-std::string write_temp(const std::string& path, const void* data, size_t size) {
-  remove_stale_temporaries(path);
-  const std::string tmp = temp_path(path);
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) fail("{}: cannot open for writing: {}", tmp, std::strerror(errno));
-  const bool ok = (size == 0 || std::fwrite(data, 1, size, f) == size) && std::fflush(f) == 0 &&
-                  ::fsync(::fileno(f)) == 0;
-  const int err = errno;
-  const bool closed = std::fclose(f) == 0;
-  if (!ok || !closed) {
-    std::remove(tmp.c_str());
-    fail("{}: write failed: {}", tmp, std::strerror(ok ? errno : err));
-  }
-  return tmp;
-}
-
-void rename_into_place(const std::string& tmp, const std::string& path) {
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    fail("{}: cannot rename the temporary file into place: {}", path, std::strerror(err));
-  }
-}
 }  // namespace
 
 void remove_stale_temporaries(const std::string& path) {
@@ -96,32 +75,151 @@ void remove_stale_temporaries(const std::string& path) {
   }
 }
 
-void write_file_atomic(const std::string& path, const void* data, size_t size) {
-  rename_into_place(write_temp(path, data, size), path);
+AtomicFileWriter::AtomicFileWriter(std::string path, size_t buffer_bytes)
+    : path_(std::move(path)), buffer_bytes_(buffer_bytes) {
+  remove_stale_temporaries(path_);
+  temp_ = temporary_name(path_);
+  fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd_ < 0) {
+    state_ = State::kFailed;
+    fail("{}: cannot open for writing: {}", temp_, std::strerror(errno));
+  }
 }
 
-void write_files_together(const std::vector<FileBytes>& files) {
+AtomicFileWriter::~AtomicFileWriter() { discard(); }
+
+void AtomicFileWriter::discard() noexcept {
+  if (fd_ >= 0) {
+    ::close(fd_);
+    fd_ = -1;
+  }
+  if (state_ != State::kCommitted && !temp_.empty()) {
+    ::unlink(temp_.c_str());  // gone already after a failure: ENOENT is fine
+  }
+  if (state_ != State::kCommitted) state_ = State::kFailed;
+}
+
+void AtomicFileWriter::fail_io(const char* what, int err) {
+  discard();
+  fail("{}: {}: {}", temp_, what, std::strerror(err));
+}
+
+void AtomicFileWriter::require_open(const char* what) const {
+  if (state_ != State::kOpen) {
+    fail("{}: {} on a file that is {}", path_, what,
+         state_ == State::kCommitted ? "committed already" : state_ == State::kClosed ? "closed" : "abandoned after an error");
+  }
+}
+
+void AtomicFileWriter::write_fd(const void* data, size_t size) {
+  const auto* p = static_cast<const uint8_t*>(data);
+  while (size > 0) {
+    const ssize_t n = ::write(fd_, p, std::min(size, size_t{1} << 30));
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail_io("write failed", errno);
+    }
+    p += n;
+    size -= static_cast<size_t>(n);
+  }
+}
+
+void AtomicFileWriter::flush_buffer() {
+  if (buffer_.empty()) return;
+  write_fd(buffer_.data(), buffer_.size());
+  buffer_.clear();
+}
+
+void AtomicFileWriter::write(const void* data, size_t size) {
+  require_open("write");
+  if (size == 0) return;
+  if (buffer_.size() + size > buffer_bytes_) flush_buffer();
+  if (size >= buffer_bytes_) {
+    write_fd(data, size);  // a large piece goes straight through, no copy
+  } else {
+    if (buffer_.capacity() == 0) buffer_.reserve(std::min(buffer_bytes_, std::max(size, size_t{64} << 10)));
+    const auto* p = static_cast<const uint8_t*>(data);
+    buffer_.insert(buffer_.end(), p, p + size);
+  }
+  size_ += size;
+}
+
+void AtomicFileWriter::write_at(uint64_t offset, const void* data, size_t size) {
+  require_open("write_at");
+  if (offset > size_ || size > size_ - offset) {
+    fail("{}: write_at: {} bytes at offset {} lie beyond the {} bytes written", path_, size, offset, size_);
+  }
+  flush_buffer();
+  const auto* p = static_cast<const uint8_t*>(data);
+  while (size > 0) {
+    const ssize_t n = ::pwrite(fd_, p, size, static_cast<off_t>(offset));
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail_io("write failed", errno);
+    }
+    p += n;
+    offset += static_cast<uint64_t>(n);
+    size -= static_cast<size_t>(n);
+  }
+}
+
+void AtomicFileWriter::close_synced() {
+  require_open("commit");
+  flush_buffer();
+  if (::fsync(fd_) != 0) fail_io("write failed (fsync)", errno);
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0) fail_io("write failed (close)", errno);
+  buffer_ = std::vector<uint8_t>();
+  state_ = State::kClosed;
+}
+
+void AtomicFileWriter::rename_into_place() {
+  if (std::rename(temp_.c_str(), path_.c_str()) != 0) {
+    const int err = errno;
+    discard();
+    fail("{}: cannot rename the temporary file into place: {}", path_, std::strerror(err));
+  }
+  state_ = State::kCommitted;
+}
+
+void AtomicFileWriter::commit() {
+  close_synced();
+  rename_into_place();
+}
+
+void AtomicFileWriter::commit_together(const std::vector<AtomicFileWriter*>& files) {
   if (files.empty()) return;
-  std::vector<std::string> temps;
   try {
-    for (const FileBytes& f : files) temps.push_back(write_temp(f.path, f.data, f.size));
+    for (AtomicFileWriter* f : files) f->close_synced();
     // The first file is the commit mark: the old one goes before any companion
     // changes, the new one arrives after all of them.
     std::error_code ec;
-    std::filesystem::remove(files[0].path, ec);
-    if (ec) fail("{}: cannot remove the previous file: {}", files[0].path, ec.message());
-    for (size_t i = files.size(); i-- > 1;) {
-      rename_into_place(temps[i], files[i].path);
-      temps[i].clear();
-    }
-    rename_into_place(temps[0], files[0].path);
-    temps[0].clear();
+    std::filesystem::remove(files[0]->path_, ec);
+    if (ec) fail("{}: cannot remove the previous file: {}", files[0]->path_, ec.message());
+    for (size_t i = files.size(); i-- > 1;) files[i]->rename_into_place();
+    files[0]->rename_into_place();
   } catch (...) {
-    for (const std::string& t : temps) {
-      if (!t.empty()) std::remove(t.c_str());
-    }
+    for (AtomicFileWriter* f : files) f->discard();  // the committed ones keep their files
     throw;
   }
+}
+
+void write_file_atomic(const std::string& path, const void* data, size_t size) {
+  AtomicFileWriter f(path, 0);  // one write: no buffer
+  f.write(data, size);
+  f.commit();
+}
+
+void write_files_together(const std::vector<FileBytes>& files) {
+  std::vector<std::unique_ptr<AtomicFileWriter>> writers;
+  std::vector<AtomicFileWriter*> order;
+  for (const FileBytes& f : files) {
+    writers.push_back(std::make_unique<AtomicFileWriter>(f.path, 0));
+    writers.back()->write(f.data, f.size);
+    order.push_back(writers.back().get());
+  }
+  AtomicFileWriter::commit_together(order);
 }
 
 StagedDirectory::StagedDirectory(std::string dir) : dir_(std::move(dir)) {
@@ -196,18 +294,34 @@ std::vector<Quat> quats_from_wxyz(const std::vector<float>& raw) {
 }
 
 uint32_t crc32(const void* data, size_t size, uint32_t crc) {
-  static const std::array<uint32_t, 256> kTable = [] {
-    std::array<uint32_t, 256> t{};
+  // Slicing-by-8 (eight bytes per step through eight tables): the same CRC as
+  // the bytewise loop, ~4x its speed, which matters for multi-GB databases.
+  // Little-endian, like every format of ours.
+  using Table = std::array<std::array<uint32_t, 256>, 8>;
+  static const Table kTables = [] {
+    Table t{};
     for (uint32_t i = 0; i < 256; ++i) {
       uint32_t c = i;
       for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
+      t[0][i] = c;
+    }
+    for (uint32_t i = 0; i < 256; ++i) {
+      for (int k = 1; k < 8; ++k) t[k][i] = (t[k - 1][i] >> 8) ^ t[0][t[k - 1][i] & 0xFFu];
     }
     return t;
   }();
   const auto* p = static_cast<const uint8_t*>(data);
   crc = ~crc;
-  for (size_t i = 0; i < size; ++i) crc = kTable[(crc ^ p[i]) & 0xFFu] ^ (crc >> 8);
+  for (; size >= 8; p += 8, size -= 8) {
+    uint32_t lo, hi;
+    std::memcpy(&lo, p, 4);
+    std::memcpy(&hi, p + 4, 4);
+    lo ^= crc;
+    crc = kTables[7][lo & 0xFFu] ^ kTables[6][(lo >> 8) & 0xFFu] ^ kTables[5][(lo >> 16) & 0xFFu] ^
+          kTables[4][lo >> 24] ^ kTables[3][hi & 0xFFu] ^ kTables[2][(hi >> 8) & 0xFFu] ^
+          kTables[1][(hi >> 16) & 0xFFu] ^ kTables[0][hi >> 24];
+  }
+  for (; size > 0; ++p, --size) crc = kTables[0][(crc ^ *p) & 0xFFu] ^ (crc >> 8);
   return ~crc;
 }
 

@@ -2,7 +2,8 @@
 // File plumbing shared by every format: bounded whole-file reads, atomic writes
 // (PATH.tmp.PID then rename, so a crash never leaves a half-written file under
 // the real name; stale temporaries of killed runs are cleaned by the next
-// write), files committed together, CRC-32, and little-endian binary writer/reader whose reader
+// write), files committed together, files streamed in pieces (AtomicFileWriter),
+// CRC-32, and little-endian binary writer/reader whose reader
 // checks every size against what is left and names the file and the fault.
 
 #include <cstdint>
@@ -42,6 +43,62 @@ struct FileBytes {
 // them); temporaries are removed on an error and by the next write after a kill.
 void write_files_together(const std::vector<FileBytes>& files);
 
+// A file written in pieces and renamed into place when complete: the bytes go
+// to PATH.tmp.PID (the naming of write_file_atomic, so a killed run's temporary
+// is removed by the next write of PATH: remove_stale_temporaries runs in the
+// constructor), commit() flushes, fsyncs, closes and renames it to PATH.
+// Destroyed without commit (an error part-way), it removes the temporary and
+// leaves any previous PATH alone. Writes are buffered (`buffer_bytes`; larger
+// writes go straight through), so memory stays bounded whatever the file's
+// size. Every failure is an Error naming the file and the errno text; after
+// one, the writer removes its temporary and refuses further use.
+class AtomicFileWriter {
+ public:
+  static constexpr size_t kDefaultBufferBytes = size_t{4} << 20;
+  explicit AtomicFileWriter(std::string path, size_t buffer_bytes = kDefaultBufferBytes);
+  ~AtomicFileWriter();
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+
+  // Appends `size` bytes.
+  void write(const void* data, size_t size);
+  // Overwrites `size` bytes at `offset`, all within what was written already
+  // (a header whose counts are known only at the end).
+  void write_at(uint64_t offset, const void* data, size_t size);
+  uint64_t size() const { return size_; }  // bytes written so far
+  const std::string& path() const { return path_; }
+  const std::string& temp_path() const { return temp_; }
+  bool committed() const { return state_ == State::kCommitted; }
+
+  // Flush, fsync, close, rename PATH.tmp.PID to PATH.
+  void commit();
+  // Commits files[0] and its companions with the semantics of
+  // write_files_together: every file is flushed, synced and closed before
+  // anything is renamed; then the old files[0] is removed, the companions are
+  // renamed (last to first), and files[0] last, as the commit mark. On an error
+  // the writers not yet renamed remove their temporaries (no files[0] stands).
+  static void commit_together(const std::vector<AtomicFileWriter*>& files);
+
+ private:
+  enum class State { kOpen, kClosed, kCommitted, kFailed };
+  void require_open(const char* what) const;
+  void flush_buffer();
+  void write_fd(const void* data, size_t size);
+  void close_synced();    // flush, fsync, close (kOpen -> kClosed); removes the temporary and throws on an error
+  void rename_into_place();  // kClosed -> kCommitted
+  [[noreturn]] void fail_io(const char* what, int err);
+  void discard() noexcept;
+
+  std::string path_, temp_;
+  int fd_ = -1;
+  size_t buffer_bytes_;
+  std::vector<uint8_t> buffer_;
+  uint64_t size_ = 0;
+  State state_ = State::kOpen;
+};
+
+// CRC-32 (IEEE 802.3, as zlib's crc32), continued from `crc` (0 to start):
+// crc32(b, n, crc32(a, m)) is the CRC of a followed by b.
 uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
 
 // A set of files that appear in `dir` together or not at all: each is written

@@ -276,7 +276,14 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
   trajaug.key = stage_key({"trajaug", original.key, section("augment"), section("controls"), section("motion_matching")});
   graph.add({"trajaug", trajaug.key, {trajaug.path}, {"original"}, [&] {
                const MotionDatabase source = load_tadb(original.path);
-               save_tadb(trajaug.path, augment_with_config(source, config).database);
+               const AugmentSummary a = augment_file_with_config(source, config, trajaug.path);
+               std::vector<std::string> names = {"source", "synthesized", "output"};
+               std::vector<GaitDirectionHistogram> hs = {a.source_cells, a.synthesized_cells, a.output_cells};
+               if (!a.plan.target.counts.empty()) {
+                 names.push_back("target");
+                 hs.push_back(a.plan.target);
+               }
+               spdlog::info("trajaug: gait x direction of travel, before and after:\n{}", gait_direction_table(names, hs));
              }, {}});
 
   std::vector<Dataset> datasets = {original, manual, trajaug};

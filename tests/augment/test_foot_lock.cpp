@@ -38,6 +38,7 @@ TEST(FootLocker, HoldsAPlantedToeAndReleasesSmoothly) {
   s.offsets = {Vec3::Zero(), Vec3(0, 0.95f, 0), Vec3(0, -0.42f, 0.12f), Vec3(0, -0.40f, -0.12f), Vec3(0, -0.05f, 0.15f)};
   FootLocker lock(s, {4});
   FootLockOptions o;
+  o.enabled = true;
   Pose p;
   p.positions = s.offsets;
   p.rotations.assign(5, Quat::Identity());

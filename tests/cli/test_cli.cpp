@@ -295,8 +295,12 @@ TEST(CliPipeline, ControlsAndAugmentWithTheTinyPreset) {
   const CliRun a = run("--threads 3 --config " + cfg + " augment --source " + dir + "/src.tadb --out " + dir + "/aug.tadb");
   ASSERT_EQ(a.code, 0) << a.output;
   EXPECT_NE(a.output.find("source:"), std::string::npos);
-  EXPECT_NE(a.output.find("augmented:"), std::string::npos);
+  EXPECT_NE(a.output.find("gait x direction of travel"), std::string::npos) << a.output;
   EXPECT_TRUE(std::filesystem::exists(dir + "/aug.tadb.controls.csv"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/aug.tadb.cells.csv"));
+  // The streamed output passes info.
+  const CliRun i = run("info " + dir + "/aug.tadb");
+  EXPECT_EQ(i.code, 0) << i.output;
   // Deterministic whatever the thread count (3 above, 1 here: explicit counts).
   ASSERT_EQ(run("--threads 1 --config " + cfg + " augment --source " + dir + "/src.tadb --out " + dir + "/aug1.tadb").code, 0);
   EXPECT_EQ(read_all(dir + "/aug.tadb"), read_all(dir + "/aug1.tadb"));

@@ -7,13 +7,17 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <signal.h>
@@ -225,23 +229,30 @@ TEST(TadbIo, RefusesEmptyFile) {
   EXPECT_FALSE(is_tadb_file(path));
 }
 
-// The .tadb is the shared framing of motion/file_io.h (magic TADB): framing
-// its body with write_framed_file gives the same bytes, and the framed-file
-// reader reads back its body and version.
-TEST(TadbIo, IsTheSharedFramingByteForByte) {
+// A version-3 .tadb is the shared framing of motion/file_io.h (magic TADB):
+// framing its body with write_framed_file gives the same bytes, and the
+// framed-file reader reads back its body and version; load_tadb still reads
+// it. Version 4 begins with the same 16-byte header (magic, version, the
+// size of the header segment's payload).
+TEST(TadbIo, Version3IsTheSharedFramingByteForByte) {
   TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
   TempDir dir;
-  const std::vector<uint8_t> bytes = serialize_tadb(capture_db());
+  const std::vector<uint8_t> bytes = serialize_tadb_v3(capture_db());
   ASSERT_GT(bytes.size(), kFrameHeaderBytes + 4);
   const std::vector<uint8_t> body(bytes.begin() + kFrameHeaderBytes, bytes.end() - 4);
   const std::string framed = dir.file("framed.tadb");
-  write_framed_file(framed, "TADB", kTadbVersion, body);
+  write_framed_file(framed, "TADB", 3, body);
   EXPECT_EQ(read_bytes(framed), bytes);
-  const std::string saved = dir.file("saved.tadb");
-  save_tadb(saved, capture_db());
   uint32_t version = 0;
-  EXPECT_EQ(read_framed_file(saved, "TADB", "trajaug database", 1, kTadbVersion, &version, int64_t{1} << 30), body);
-  EXPECT_EQ(version, kTadbVersion);
+  EXPECT_EQ(read_framed_file(framed, "TADB", "trajaug database", 1, 3, &version, int64_t{1} << 30), body);
+  EXPECT_EQ(version, 3u);
+  expect_identical(capture_db(), load_tadb(framed));
+  const std::vector<uint8_t> v4 = serialize_tadb(capture_db());
+  uint32_t v4_version = 0;
+  std::memcpy(&v4_version, v4.data() + 4, 4);
+  EXPECT_EQ(std::string(v4.begin(), v4.begin() + 4), "TADB");
+  EXPECT_EQ(v4_version, 4u);
+  EXPECT_EQ(kTadbVersion, 4u);
 }
 
 TEST(TadbIo, RefusesFlippedByte) {
@@ -280,10 +291,26 @@ TEST(TadbIo, RefusesBadMagic) {
   EXPECT_FALSE(is_tadb_file(path));
 }
 
-// Bytes of `db` with the one float equal to `sentinel` replaced by `value` and
-// the CRC fixed, so only the content checks can refuse it.
-std::vector<uint8_t> planted(const MotionDatabase& db, float sentinel, float value) {
-  std::vector<uint8_t> bytes = serialize_tadb(db);
+// Recomputes the CRC of every segment of version-4 bytes (docs/FORMATS.md:
+// tag, value, uint64 payload size, payload, CRC of the segment before it).
+void fix_v4_crcs(std::vector<uint8_t>& bytes) {
+  size_t pos = 0;
+  while (pos + 16 <= bytes.size()) {
+    uint64_t payload;
+    std::memcpy(&payload, bytes.data() + pos + 8, 8);
+    const size_t end = pos + 16 + static_cast<size_t>(payload);
+    ASSERT_LE(end + 4, bytes.size());
+    const uint32_t crc = crc32(bytes.data() + pos, end - pos);
+    std::memcpy(bytes.data() + end, &crc, 4);
+    pos = end + 4;
+  }
+  ASSERT_EQ(pos, bytes.size());
+}
+
+// Bytes of `db` (version 4, or 3) with the one float equal to `sentinel`
+// replaced by `value` and the CRCs fixed, so only the content checks can refuse it.
+std::vector<uint8_t> planted(const MotionDatabase& db, float sentinel, float value, uint32_t version = 4) {
+  std::vector<uint8_t> bytes = version == 3 ? serialize_tadb_v3(db) : serialize_tadb(db);
   size_t found = 0, at = 0;
   for (size_t i = 16; i + 4 <= bytes.size() - 4; ++i) {
     if (std::memcmp(bytes.data() + i, &sentinel, 4) == 0) {
@@ -293,8 +320,12 @@ std::vector<uint8_t> planted(const MotionDatabase& db, float sentinel, float val
   }
   EXPECT_EQ(found, 1u);
   std::memcpy(bytes.data() + at, &value, 4);
-  const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
-  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+  if (version == 3) {
+    const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
+    std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+  } else {
+    fix_v4_crcs(bytes);
+  }
   return bytes;
 }
 
@@ -303,14 +334,17 @@ TEST(TadbIo, RefusesNonFiniteValueWithValidCrc) {
   TempDir dir;
   const std::string path = dir.file("nan.tadb");
   const float sentinel = 12345.678f;
-  for (float poison : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
-    // Plant a sentinel in one velocity and replace it with the poison (CRC
-    // fixed), so only validation can catch it.
-    MotionDatabase db = capture_db();
-    db.bone_velocities[db.index(db.num_frames / 2, 7)].y() = sentinel;
-    write_bytes(path, planted(db, sentinel, poison));
-    SCOPED_TRACE(poison);
-    expect_error([&] { load_tadb(path); }, {path, "non-finite", "frame " + std::to_string(db.num_frames / 2)}, {"CRC"});
+  for (uint32_t version : {4u, 3u}) {
+    for (float poison : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
+      // Plant a sentinel in one velocity and replace it with the poison (CRC
+      // fixed), so only validation can catch it.
+      MotionDatabase db = capture_db();
+      db.bone_velocities[db.index(db.num_frames / 2, 7)].y() = sentinel;
+      write_bytes(path, planted(db, sentinel, poison, version));
+      SCOPED_TRACE(std::to_string(version) + " " + std::to_string(poison));
+      expect_error([&] { load_tadb(path); }, {path, "non-finite", "frame " + std::to_string(db.num_frames / 2)},
+                   {"CRC"});
+    }
   }
 }
 
@@ -685,42 +719,48 @@ TEST(DatabaseExport, SanitizesSourceNamesAndRefusesBadUnits) {
 namespace trajaug {
 namespace {
 
-// Byte offset of the seven role indices in a serialized .tadb (docs/FORMATS.md).
-size_t roles_offset(const MotionDatabase& db) {
-  size_t at = 16 + 4 + db.profile.size() + 4 + 4 + 4;
+// Byte offset of the seven role indices in a serialized .tadb (docs/FORMATS.md):
+// version 3 (profile, fps, frames, bones, names, parents, offsets) or version 4
+// (frames, chunk size, profile, fps, bones, names, parents, offsets).
+size_t roles_offset(const MotionDatabase& db, uint32_t version) {
+  size_t at = version == 3 ? 16 + 4 + db.profile.size() + 4 + 4 + 4 : 16 + 8 + 4 + 4 + db.profile.size() + 4 + 4;
   for (const auto& n : db.skeleton.names) at += 4 + n.size();
   return at + 4 * db.skeleton.names.size() + 12 * db.skeleton.names.size();
 }
 
-void rewrite_crc(std::vector<uint8_t>& bytes) {
+void rewrite_crc(std::vector<uint8_t>& bytes, uint32_t version) {
+  if (version == 4) return fix_v4_crcs(bytes);
   const uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
   std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
 }
 
 TEST(TadbIo, RefusesOutOfRangeRolesAndNonFiniteSkeletonValuesWithValidCrc) {
   TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
-  TempDir dir;
-  const MotionDatabase& db = capture_db();
-  const size_t roles = roles_offset(db);
-  int32_t check;
-  std::vector<uint8_t> good = serialize_tadb(db);
-  std::memcpy(&check, good.data() + roles + 5 * 4, 4);
-  ASSERT_EQ(check, db.skeleton.roles.left_toe);  // the offset arithmetic is right
-  const std::string path = dir.file("roles.tadb");
-  for (int32_t bad : {999, -7}) {
+  for (uint32_t version : {4u, 3u}) {
+    SCOPED_TRACE(version);
+    TempDir dir;
+    const MotionDatabase& db = capture_db();
+    const size_t roles = roles_offset(db, version);
+    int32_t check;
+    std::vector<uint8_t> good = version == 3 ? serialize_tadb_v3(db) : serialize_tadb(db);
+    std::memcpy(&check, good.data() + roles + 5 * 4, 4);
+    ASSERT_EQ(check, db.skeleton.roles.left_toe);  // the offset arithmetic is right
+    const std::string path = dir.file("roles.tadb");
+    for (int32_t bad : {999, -7}) {
+      std::vector<uint8_t> bytes = good;
+      std::memcpy(bytes.data() + roles + 5 * 4, &bad, 4);
+      rewrite_crc(bytes, version);
+      write_bytes(path, bytes);
+      expect_error([&] { load_tadb(path); }, {path, "left_toe"}, {"CRC"});
+    }
+    // The root direction axis follows the roles: a NaN there is refused too.
     std::vector<uint8_t> bytes = good;
-    std::memcpy(bytes.data() + roles + 5 * 4, &bad, 4);
-    rewrite_crc(bytes);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::memcpy(bytes.data() + roles + 7 * 4, &nan, 4);
+    rewrite_crc(bytes, version);
     write_bytes(path, bytes);
-    expect_error([&] { load_tadb(path); }, {path, "left_toe"}, {"CRC"});
+    expect_error([&] { load_tadb(path); }, {path, "root direction axis"}, {"CRC"});
   }
-  // The root direction axis follows the roles: a NaN there is refused too.
-  std::vector<uint8_t> bytes = good;
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  std::memcpy(bytes.data() + roles + 7 * 4, &nan, 4);
-  rewrite_crc(bytes);
-  write_bytes(path, bytes);
-  expect_error([&] { load_tadb(path); }, {path, "root direction axis"}, {"CRC"});
 }
 
 TEST(StagedDirectory, FilesAppearOnlyOnCommit) {
@@ -767,7 +807,7 @@ TEST(TadbIo, FeatureNormalisationRoundTripsAndVersion1StillLoads) {
   EXPECT_EQ(back.features.scale, db.features.scale);
   // A version-2 file is a version-3 file without the trailing phase flag, a
   // version-1 file one without the feature flag as well.
-  const std::vector<uint8_t> v3 = serialize_tadb(capture_db());
+  const std::vector<uint8_t> v3 = serialize_tadb_v3(capture_db());
   for (uint32_t version : {2u, 1u}) {
     std::vector<uint8_t> old_bytes(v3.begin(), v3.end() - 4 - (3 - version));  // drop flag bytes (0) and CRC
     std::memcpy(old_bytes.data() + 4, &version, 4);
@@ -950,6 +990,759 @@ TEST(FileIo, FailedCompanionLeavesNoMainFile) {
   expect_error([&] { write_files_together({{a, "new-a", 5}, {b, "new-b", 5}}); }, {b});
   EXPECT_FALSE(fs::exists(a));
   EXPECT_FALSE(has_temporary(dir));
+}
+
+}  // namespace
+}  // namespace trajaug
+
+// ---------------------------------------------------------------- .tadb version 4: chunks and streaming (issue 14)
+
+namespace trajaug {
+namespace {
+
+// Frames [f0, f1) of `db` as a database of their own, with the ranges
+// [r0, r1) of `db` (which must tile those frames) shifted to start at 0.
+MotionDatabase slice_frames(const MotionDatabase& db, int f0, int f1, std::vector<ClipRange> ranges) {
+  MotionDatabase p;
+  p.skeleton = db.skeleton;
+  p.profile = db.profile;
+  p.fps = db.fps;
+  p.num_bones = db.num_bones;
+  p.contact_bones = db.contact_bones;
+  p.num_frames = f1 - f0;
+  const size_t nb = static_cast<size_t>(db.num_bones), nc = db.contact_bones.size();
+  auto cut = [](const auto& v, size_t a, size_t b) { return std::decay_t<decltype(v)>(v.begin() + a, v.begin() + b); };
+  p.bone_positions = cut(db.bone_positions, f0 * nb, f1 * nb);
+  p.bone_rotations = cut(db.bone_rotations, f0 * nb, f1 * nb);
+  p.bone_velocities = cut(db.bone_velocities, f0 * nb, f1 * nb);
+  p.bone_angular_velocities = cut(db.bone_angular_velocities, f0 * nb, f1 * nb);
+  p.contacts = cut(db.contacts, f0 * nc, f1 * nc);
+  p.gait_speed = cut(db.gait_speed, f0, f1);
+  p.gait_direction = cut(db.gait_direction, f0, f1);
+  if (!db.phases.empty()) {
+    const PhaseData& a = db.phases;
+    PhaseData& b = p.phases;
+    const size_t np = static_cast<size_t>(a.channels);
+    b.channels = a.channels;
+    b.window_s = a.window_s;
+    b.phase = cut(a.phase, f0 * np, f1 * np);
+    b.frequency = cut(a.frequency, f0 * np, f1 * np);
+    b.amplitude = cut(a.amplitude, f0 * np, f1 * np);
+    b.offset = cut(a.offset, f0 * np, f1 * np);
+    b.manifold = cut(a.manifold, 2 * f0 * np, 2 * f1 * np);
+  }
+  for (ClipRange& r : ranges) {
+    r.start -= f0;
+    r.stop -= f0;
+  }
+  p.ranges = std::move(ranges);
+  return p;
+}
+
+// The ranges [r0, r1) of `db` as a database of their own.
+MotionDatabase slice_ranges(const MotionDatabase& db, size_t r0, size_t r1) {
+  const int f0 = r0 < db.ranges.size() ? db.ranges[r0].start : db.num_frames;
+  const int f1 = r1 > r0 ? db.ranges[r1 - 1].stop : f0;
+  return slice_frames(db, f0, f1, std::vector<ClipRange>(db.ranges.begin() + r0, db.ranges.begin() + r1));
+}
+
+void add_phases(MotionDatabase& db) {
+  PhaseData& p = db.phases;
+  p = PhaseData{};
+  p.channels = 3;
+  p.window_s = 1.5f;
+  const size_t m = static_cast<size_t>(db.num_frames) * 3;
+  for (size_t i = 0; i < m; ++i) {
+    p.phase.push_back(static_cast<float>((i * 37) % 100) / 100.0f);
+    p.frequency.push_back(1.5f + 0.001f * static_cast<float>(i % 11));
+    p.amplitude.push_back(0.25f + 0.01f * static_cast<float>(i % 7));
+    p.offset.push_back(-0.1f * static_cast<float>(i % 3));
+  }
+  p.compute_manifold();
+}
+
+void add_features(MotionDatabase& db) {
+  db.features.blocks = {0, 3, 4};
+  db.features.weights = {0.75f, 1.5f, 1.0f};
+  db.features.trajectory_offsets = {20, 40, 60};
+  db.features.offset = {0.1f, -0.2f, 0.3f, 0.4f};
+  db.features.scale = {1.0f, 2.0f, 0.5f, 0.25f};
+}
+
+// 210 frames (2 * 3 * 5 * 7) of the capture in 13 ranges of uneven lengths
+// (1 to 40 frames, some mirrored), with phases and a feature normalisation:
+// every array of the format holds real, distinct values.
+const MotionDatabase& chunk_db() {
+  static const MotionDatabase db = [] {
+    const MotionDatabase& cap = capture_db();
+    MotionDatabase d = slice_frames(cap, 0, 210, {});
+    const int lengths[] = {1, 2, 13, 5, 40, 7, 1, 30, 17, 64, 3, 11, 16};
+    int at = 0;
+    for (size_t i = 0; i < std::size(lengths); ++i) {
+      ClipRange r;
+      r.start = at;
+      r.stop = at + lengths[i];
+      r.source = "take_" + std::to_string(i);
+      r.mirrored = i % 3 == 1;
+      d.ranges.push_back(r);
+      at = r.stop;
+    }
+    EXPECT_EQ(at, 210);
+    add_phases(d);
+    add_features(d);
+    d.validate();
+    return d;
+  }();
+  return db;
+}
+
+void expect_same_extras(const MotionDatabase& a, const MotionDatabase& b) {
+  EXPECT_EQ(a.features.blocks, b.features.blocks);
+  EXPECT_EQ(a.features.weights, b.features.weights);
+  EXPECT_EQ(a.features.trajectory_offsets, b.features.trajectory_offsets);
+  EXPECT_EQ(a.features.offset, b.features.offset);
+  EXPECT_EQ(a.features.scale, b.features.scale);
+  EXPECT_EQ(a.phases.channels, b.phases.channels);
+  EXPECT_EQ(a.phases.window_s, b.phases.window_s);
+  EXPECT_TRUE(same_bytes(a.phases.phase, b.phases.phase));
+  EXPECT_TRUE(same_bytes(a.phases.frequency, b.phases.frequency));
+  EXPECT_TRUE(same_bytes(a.phases.amplitude, b.phases.amplitude));
+  EXPECT_TRUE(same_bytes(a.phases.offset, b.phases.offset));
+  EXPECT_TRUE(same_bytes(a.phases.manifold, b.phases.manifold));
+}
+
+// The segments of version-4 bytes: (tag, value, payload size) in file order.
+struct Segment {
+  std::string tag;
+  uint32_t value = 0;
+  uint64_t payload = 0;
+};
+std::vector<Segment> segments(const std::vector<uint8_t>& bytes) {
+  std::vector<Segment> out;
+  size_t pos = 0;
+  while (pos + 16 <= bytes.size()) {
+    Segment s;
+    s.tag.assign(reinterpret_cast<const char*>(bytes.data() + pos), 4);
+    std::memcpy(&s.value, bytes.data() + pos + 4, 4);
+    std::memcpy(&s.payload, bytes.data() + pos + 8, 8);
+    out.push_back(s);
+    pos += 16 + s.payload + 4;
+  }
+  EXPECT_EQ(pos, bytes.size());
+  return out;
+}
+
+TEST(TadbV4, RoundTripsAtEveryChunkSize) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const MotionDatabase& db = chunk_db();
+  const int nf = db.num_frames;
+  const size_t frame_bytes = db.num_bones * 52 + db.contact_bones.size() + 2 + 3 * 24;
+  // One frame per chunk; exact divisors of 210 (7, 30, 105, 210); non-divisors
+  // (16, 64, 209, 211); the default (one short chunk).
+  for (int chunk : {1, 7, 16, 30, 64, 105, 209, nf, nf + 1, kTadbChunkFrames}) {
+    SCOPED_TRACE(chunk);
+    const std::vector<uint8_t> bytes = serialize_tadb(db, chunk);
+    const MotionDatabase back = deserialize_tadb(bytes.data(), bytes.size(), "memory");
+    expect_identical(db, back);
+    expect_same_extras(db, back);
+    EXPECT_EQ(serialize_tadb(back, chunk), bytes);
+    // Header, ceil(F / chunk) chunks of `chunk` frames (the last the rest), trailer.
+    const std::vector<Segment> seg = segments(bytes);
+    const size_t nchunks = static_cast<size_t>((nf + chunk - 1) / chunk);
+    ASSERT_EQ(seg.size(), nchunks + 2);
+    EXPECT_EQ(seg[0].tag, "TADB");
+    EXPECT_EQ(seg[0].value, 4u);
+    for (size_t k = 0; k < nchunks; ++k) {
+      EXPECT_EQ(seg[1 + k].tag, "CHNK");
+      EXPECT_EQ(seg[1 + k].value, k);
+      const size_t frames = std::min<size_t>(chunk, nf - k * chunk);
+      EXPECT_EQ(seg[1 + k].payload, frames * frame_bytes) << k;
+    }
+    EXPECT_EQ(seg.back().tag, "TEND");
+    EXPECT_EQ(seg.back().value, nchunks);
+    // The same bytes through the file, and back.
+    const std::string path = dir.file("db.tadb");
+    save_tadb(path, db, chunk);
+    EXPECT_EQ(read_bytes(path), bytes);
+    const MotionDatabase loaded = load_tadb(path);
+    expect_identical(db, loaded);
+    expect_same_extras(db, loaded);
+  }
+  // The plain overloads are the default chunk size.
+  EXPECT_EQ(serialize_tadb(db), serialize_tadb(db, kTadbChunkFrames));
+}
+
+TEST(TadbV4, EmptyAndOneFrameDatabasesRoundTrip) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const std::string path = dir.file("small.tadb");
+  for (int frames : {0, 1}) {
+    for (int chunk : {1, 2, kTadbChunkFrames}) {
+      SCOPED_TRACE(std::to_string(frames) + " frames, chunk " + std::to_string(chunk));
+      MotionDatabase db = slice_ranges(chunk_db(), 0, static_cast<size_t>(frames));  // range 0 is one frame
+      ASSERT_EQ(db.num_frames, frames);
+      db.features = chunk_db().features;
+      save_tadb(path, db, chunk);
+      const MotionDatabase back = load_tadb(path);
+      expect_identical(db, back);
+      expect_same_extras(db, back);
+      EXPECT_EQ(segments(read_bytes(path)).size(), static_cast<size_t>(frames + 2));
+      EXPECT_EQ(read_bytes(path), serialize_tadb(db, chunk));
+    }
+  }
+}
+
+// Parts of chunk_db() grouping its ranges by the cut points `cuts` (range
+// indices), with an empty part at every cut.
+std::vector<MotionDatabase> parts_at(const std::vector<size_t>& cuts) {
+  const MotionDatabase& db = chunk_db();
+  std::vector<MotionDatabase> out;
+  size_t from = 0;
+  for (size_t c : cuts) {
+    out.push_back(slice_ranges(db, from, c));
+    from = c;
+  }
+  out.push_back(slice_ranges(db, from, db.ranges.size()));
+  return out;
+}
+
+TEST(TadbWriter, StreamedPartsGiveTheBytesOfSaveTadb) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const MotionDatabase& db = chunk_db();
+  const size_t nr = db.ranges.size();
+  // Range starts 0 1 3 16 21 61 68 69 99 116 180 183 194: with chunks of 7 or
+  // 16 frames most cuts fall inside a chunk, some on a boundary.
+  std::vector<std::vector<size_t>> splittings = {
+      {},                                // the whole database in one part
+      {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12},  // one part per range
+      {3},                               // 16 | 194
+      {5, 9},                            // 61 | 38 | 111
+      {0, 0, 4, 4, 13},                  // empty parts at the start, in the middle and at the end
+      {2, 6, 7, 11},
+  };
+  // A few more, drawn with a fixed seed.
+  uint32_t seed = 12345;
+  for (int s = 0; s < 4; ++s) {
+    std::vector<size_t> cuts;
+    for (size_t r = 1; r < nr; ++r) {
+      seed = seed * 1103515245u + 12345u;
+      if ((seed >> 16) % 3 == 0) cuts.push_back(r);
+    }
+    splittings.push_back(cuts);
+  }
+  // The layout's frames are ignored: a one-range slice serves.
+  const MotionDatabase layout = slice_ranges(db, 4, 5);
+  const std::string path = dir.file("stream.tadb");
+  for (int chunk : {1, 7, 16, 64, kTadbChunkFrames}) {
+    const std::vector<uint8_t> expect = serialize_tadb(db, chunk);
+    for (size_t s = 0; s < splittings.size(); ++s) {
+      SCOPED_TRACE("chunk " + std::to_string(chunk) + ", splitting " + std::to_string(s));
+      fs::remove(path);
+      TadbWriter out(path, layout, chunk);
+      int frames = 0;
+      for (const MotionDatabase& part : parts_at(splittings[s])) {
+        out.append(part);
+        frames += part.num_frames;
+        EXPECT_EQ(out.frames(), frames);
+      }
+      EXPECT_FALSE(fs::exists(path));  // nothing under the real name before commit
+      out.commit(db.features);
+      EXPECT_EQ(read_bytes(path), expect);
+      EXPECT_EQ(dir.entries(), std::vector<std::string>{"stream.tadb"});
+    }
+  }
+  // The last one, loaded, is the database.
+  const MotionDatabase back = load_tadb(path);
+  expect_identical(db, back);
+  expect_same_extras(db, back);
+}
+
+TEST(TadbWriter, RefusedPartsLeaveTheWriterAsItWas) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const MotionDatabase& db = chunk_db();
+  const std::string path = dir.file("refuse.tadb");
+  const std::vector<MotionDatabase> parts = parts_at({3, 9});
+  TadbWriter out(path, db, 16);
+  out.append(parts[0]);
+  const std::string at = "at frame " + std::to_string(parts[0].num_frames);
+  MotionDatabase bad = parts[1];
+  bad.fps = 30.0f;
+  expect_error([&] { out.append(bad); }, {path, at, "'take_3'", "frame rate is 30 Hz, the layout's 60 Hz"});
+  bad = parts[1];
+  bad.skeleton.names[3] = "Elsewhere";
+  expect_error([&] { out.append(bad); }, {path, at, "bone 3 is 'Elsewhere'"});
+  bad = parts[1];
+  bad.skeleton.offsets[2].x() += 0.5f;
+  expect_error([&] { out.append(bad); }, {path, at, "rest offsets"});
+  bad = parts[1];
+  bad.phases = PhaseData{};
+  expect_error([&] { out.append(bad); }, {path, at, "no phases", "3 phase channels (window 1.5 s)"});
+  bad = parts[1];
+  bad.contact_bones.pop_back();
+  expect_error([&] { out.append(bad); }, {path, at, "contact bones"});
+  bad = parts[1];
+  bad.bone_rotations[bad.index(2, 4)] = Quat(2.0f, 0.0f, 0.0f, 0.0f);
+  expect_error([&] { out.append(bad); }, {path, at, "invalid", "frame 2", "non-unit"});
+  bad = parts[1];
+  bad.bone_velocities[bad.index(5, 1)].z() = std::numeric_limits<float>::quiet_NaN();
+  expect_error([&] { out.append(bad); }, {path, at, "invalid", "frame 5", "non-finite"});
+  bad = parts[1];
+  bad.gait_speed[1] = static_cast<GaitSpeed>(7);
+  expect_error([&] { out.append(bad); }, {path, at, "invalid", "frame 1", "gait label"});
+  bad = parts[1];
+  bad.ranges.back().stop -= 1;  // the ranges no longer tile the part
+  expect_error([&] { out.append(bad); }, {path, at, "invalid", "ranges cover"});
+  bad = parts[1];
+  bad.phases.phase[4] = 1.25f;
+  expect_error([&] { out.append(bad); }, {path, at, "invalid", "phase"});
+  EXPECT_EQ(out.frames(), parts[0].num_frames);
+  // None of that was taken: the good parts give the bytes of the whole.
+  out.append(parts[1]);
+  out.append(parts[2]);
+  // Bad features are refused at commit, and the writer can still commit.
+  FeatureNormalisation features = db.features;
+  features.scale[2] = -1.0f;
+  expect_error([&] { out.commit(features); }, {path, "feature normalisation"});
+  EXPECT_FALSE(fs::exists(path));
+  out.commit(db.features);
+  EXPECT_EQ(read_bytes(path), serialize_tadb(db, 16));
+  expect_error([&] { out.append(parts[0]); }, {path, "after the file was committed"});
+  expect_error([&] { out.commit(db.features); }, {path, "after the file was committed"});
+}
+
+TEST(TadbWriter, RefusesABadLayoutOrChunkSizeBeforeCreatingAnything) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const std::string path = dir.file("layout.tadb");
+  MotionDatabase layout = slice_ranges(chunk_db(), 0, 1);
+  expect_error([&] { TadbWriter out(path, layout, 0); }, {path, "chunk of 0 frames", "outside 1 to"});
+  expect_error([&] { TadbWriter out(path, layout, kTadbMaxChunkFrames + 1); }, {path, "chunk of"});
+  layout.fps = 0.5f;
+  expect_error([&] { TadbWriter out(path, layout); }, {path, "layout is invalid", "frame rate"});
+  layout.fps = 60.0f;
+  layout.phases.window_s = 0.0f;
+  expect_error([&] { TadbWriter out(path, layout); }, {path, "layout is invalid", "phase window"});
+  EXPECT_TRUE(dir.entries().empty());
+  // serialize_tadb and save_tadb refuse an invalid database as validate() does.
+  MotionDatabase bad = chunk_db();
+  bad.bone_positions[7].y() = std::numeric_limits<float>::infinity();
+  expect_error([&] { serialize_tadb(bad); }, {"non-finite", "frame 0"});
+  expect_error([&] { save_tadb(path, bad); }, {path, "non-finite", "frame 0"});
+  EXPECT_TRUE(dir.entries().empty());
+}
+
+TEST(TadbWriter, DestroyedWithoutCommitLeavesNoFileAndKeepsAPreviousOne) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const std::string path = dir.file("drop.tadb");
+  {
+    TadbWriter out(path, chunk_db(), 7);
+    out.append(chunk_db());  // 30 chunks written, trailer missing
+    EXPECT_TRUE(has_temporary(dir));
+  }
+  EXPECT_TRUE(dir.entries().empty());
+  save_tadb(path, capture_db());
+  const std::vector<uint8_t> old = read_bytes(path);
+  {
+    TadbWriter out(path, chunk_db(), 7);
+    out.append(chunk_db());
+  }
+  EXPECT_EQ(read_bytes(path), old);
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"drop.tadb"});
+}
+
+TEST(TadbWriter, CommitsCompanionsTogetherWithTheDatabaseLast) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const MotionDatabase& db = chunk_db();
+  const std::string path = dir.file("aug.tadb"), controls = path + ".controls.csv";
+  {
+    AtomicFileWriter csv(controls);
+    csv.write("frame,x\n", 8);
+    csv.write("0,1.5\n", 6);
+    TadbWriter out(path, db);
+    out.append(db);
+    out.commit(db.features, {&csv});
+    EXPECT_TRUE(csv.committed());
+  }
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"aug.tadb", "aug.tadb.controls.csv"}));
+  EXPECT_EQ(read_bytes(controls).size(), 14u);
+  EXPECT_EQ(read_bytes(path), serialize_tadb(db));
+  // A companion that cannot be renamed: no database stands (not the old one
+  // beside the wrong controls either) and no temporary is left.
+  fs::remove(controls);
+  fs::create_directories(controls + "/blocker");
+  {
+    AtomicFileWriter csv(controls);
+    csv.write("frame,x\n", 8);
+    TadbWriter out(path, db);
+    out.append(db);
+    expect_error([&] { out.commit(db.features, {&csv}); }, {controls, "rename"});
+  }
+  EXPECT_FALSE(fs::exists(path));
+  EXPECT_FALSE(has_temporary(dir));
+}
+
+// A child writing a large database is killed (SIGKILL) once it reports that
+// chunks are on disk: the real name never appears (or the previous file stands
+// intact), the dead child's temporary remains, and the next write removes it.
+TEST(TadbWriter, KilledMidWriteLeavesNoFileAndTheNextWriteCleansUp) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  const MotionDatabase& db = chunk_db();
+  for (bool previous : {false, true}) {
+    SCOPED_TRACE(previous ? "over a previous file" : "no previous file");
+    TempDir dir;
+    const std::string path = dir.file("big.tadb");
+    std::vector<uint8_t> old;
+    if (previous) {
+      save_tadb(path, capture_db());
+      old = read_bytes(path);
+    }
+    int fds[2];
+    ASSERT_EQ(::pipe(fds), 0);
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      ::close(fds[0]);
+      try {
+        TadbWriter out(path, db, 64);
+        for (int i = 0; i < 60; ++i) {
+          out.append(db);
+          if (i == 30) {  // ~6300 frames, ~98 chunks, ~11 MB: past the file buffer, on disk
+            const char c = 'w';
+            if (::write(fds[1], &c, 1) != 1) ::_exit(2);
+          }
+        }
+        for (;;) ::pause();  // mid-write: no commit, waiting for the kill
+      } catch (...) {
+      }
+      ::_exit(3);
+    }
+    ::close(fds[1]);
+    char c = 0;
+    const ssize_t got = ::read(fds[0], &c, 1);
+    ::kill(child, SIGKILL);  // before any assertion, so the child never outlives the test
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    ::close(fds[0]);
+    ASSERT_EQ(got, 1) << "the child died before writing its chunks";
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+    const std::string temp = path + ".tmp." + std::to_string(child);
+    ASSERT_TRUE(fs::exists(temp));
+    EXPECT_GT(fs::file_size(temp), size_t{4} << 20);
+    if (previous) {
+      EXPECT_EQ(read_bytes(path), old);
+    } else {
+      EXPECT_FALSE(fs::exists(path));
+    }
+    // What the dead writer left is not a database: the header's frame count
+    // was never written.
+    expect_error([&] { load_tadb(temp); }, {temp, "truncated", "frame count was never written"});
+    // The next write of the same path removes the dead child's temporary.
+    save_tadb(path, db);
+    EXPECT_EQ(dir.entries(), std::vector<std::string>{"big.tadb"});
+    expect_identical(db, load_tadb(path));
+  }
+}
+
+// A small file (5 frames in 3 chunks, phases, features) cut at every length.
+TEST(TadbV4, EveryTruncationIsRefusedNamingTheFile) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  MotionDatabase tiny = slice_ranges(chunk_db(), 0, 2);  // frames 0..2: ranges of 1 and 2
+  tiny.append(slice_ranges(chunk_db(), 0, 2));           // (append drops phases and features)
+  add_phases(tiny);
+  add_features(tiny);
+  ASSERT_EQ(tiny.num_frames, 6);
+  const std::vector<uint8_t> bytes = serialize_tadb(tiny, 4);  // chunks of 4 and 2 frames
+  ASSERT_EQ(segments(bytes).size(), 4u);
+  const std::string path = dir.file("cut.tadb");
+  for (size_t cut = 0; cut < bytes.size(); ++cut) {
+    SCOPED_TRACE(cut);
+    const std::vector<uint8_t> part(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(cut));
+    expect_error([&] { deserialize_tadb(part.data(), part.size(), "memory.tadb"); }, {"memory.tadb", "truncated"});
+    if (cut < 64 || cut % 11 == 0 || cut + 64 > bytes.size()) {  // and through the file reader (files are slow here)
+      write_bytes(path, part);
+      expect_error([&] { load_tadb(path); }, {path, "truncated"});
+    }
+    if (HasFailure()) break;
+  }
+  // Where: a cut in the chunks is found from the header's counts, before any
+  // chunk is read or an array reserved; one in the trailer names the trailer.
+  const std::vector<Segment> seg = segments(bytes);
+  const size_t chunk1 = 16 + seg[0].payload + 4 + 16 + seg[1].payload + 4;
+  const size_t trailer = chunk1 + 16 + seg[2].payload + 4;
+  write_bytes(path, std::vector<uint8_t>(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(chunk1 + 40)));
+  expect_error([&] { load_tadb(path); }, {path, "truncated", "promises 6 frames", "in 2 chunks"});
+  write_bytes(path, std::vector<uint8_t>(bytes.begin(), bytes.end() - 1));
+  expect_error([&] { load_tadb(path); }, {path, "truncated", "trailer at offset " + std::to_string(trailer)});
+  // Padding after the trailer is refused too.
+  std::vector<uint8_t> padded = bytes;
+  padded.push_back(0);
+  write_bytes(path, padded);
+  expect_error([&] { load_tadb(path); }, {path, "1 unexpected bytes after the trailer"});
+}
+
+TEST(TadbV4, EveryFlippedByteIsRefusedNamingTheFile) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  MotionDatabase tiny = slice_ranges(chunk_db(), 0, 3);  // 16 frames
+  add_phases(tiny);
+  add_features(tiny);
+  const std::vector<uint8_t> bytes = serialize_tadb(tiny, 5);  // chunks of 5, 5, 5, 1
+  const std::vector<Segment> seg = segments(bytes);
+  ASSERT_EQ(seg.size(), 6u);
+  const std::string path = dir.file("flip.tadb");
+  for (size_t at = 0; at < bytes.size(); ++at) {
+    std::vector<uint8_t> bad = bytes;
+    bad[at] ^= static_cast<uint8_t>(1u << (at % 8));
+    SCOPED_TRACE(at);
+    try {
+      deserialize_tadb(bad.data(), bad.size(), "memory.tadb");
+      ADD_FAILURE() << "a flipped bit loaded";
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind("memory.tadb: ", 0), 0u) << what;
+      const bool named = what.find("CRC") != std::string::npos || what.find("corrupt") != std::string::npos ||
+                         what.find("truncated") != std::string::npos || what.find("version") != std::string::npos ||
+                         what.find("magic") != std::string::npos;
+      EXPECT_TRUE(named) << what;
+    }
+    if (at % 41 == 0) {  // and through the file reader
+      write_bytes(path, bad);
+      expect_error([&] { load_tadb(path); }, {path});
+    }
+    if (HasFailure()) break;
+  }
+  // Which segment: the header, a chunk (its index, frames and offset), the trailer.
+  auto flipped = [&](size_t at) {
+    std::vector<uint8_t> bad = bytes;
+    bad[at] ^= 0x40;
+    write_bytes(path, bad);
+  };
+  const size_t chunk2 = 16 + seg[0].payload + 4 + 2 * (16 + seg[1].payload + 4);
+  flipped(30);
+  expect_error([&] { load_tadb(path); }, {path, "corrupt", "the header", "CRC-32"});
+  flipped(chunk2 + 16 + 100);
+  expect_error([&] { load_tadb(path); },
+               {path, "corrupt", "chunk 2 of 4 (frames 10 to 14) at offset " + std::to_string(chunk2), "CRC-32"});
+  flipped(bytes.size() - 6);
+  expect_error([&] { load_tadb(path); }, {path, "corrupt", "the trailer at offset", "CRC-32"});
+  // A chunk's index or size does not match what the header implies (CRC fixed).
+  std::vector<uint8_t> bad = bytes;
+  bad[chunk2 + 4] = 3;
+  fix_v4_crcs(bad);
+  write_bytes(path, bad);
+  expect_error([&] { load_tadb(path); }, {path, "chunk 2 of 4", "expected tag 'CHNK', index 2", "found 'CHNK', 3"});
+}
+
+// The content checks run on streamed chunks too (CRCs fixed, so only they can refuse).
+TEST(TadbV4, RefusesBadContentInAChunkWithValidCrcs) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const std::string path = dir.file("content.tadb");
+  const MotionDatabase& db = chunk_db();
+  const std::vector<uint8_t> good = serialize_tadb(db, 16);
+  const std::vector<Segment> seg = segments(good);
+  const size_t nb = db.num_bones, nc = db.contact_bones.size();
+  // Frame 37 is frame 5 of chunk 2: its gait speed label and a contact value.
+  const size_t chunk2 = 16 + seg[0].payload + 4 + 2 * (16 + seg[1].payload + 4) + 16;
+  const size_t labels = chunk2 + 16 * nb * 52 + 16 * nc;
+  std::vector<uint8_t> bytes = good;
+  bytes[labels + 5] = 9;
+  fix_v4_crcs(bytes);
+  write_bytes(path, bytes);
+  expect_error([&] { load_tadb(path); }, {path, "invalid content", "frame 37", "gait label"}, {"CRC"});
+  bytes = good;
+  bytes[chunk2 + 16 * nb * 52 + 5 * nc + 1] = 2;
+  fix_v4_crcs(bytes);
+  write_bytes(path, bytes);
+  expect_error([&] { load_tadb(path); }, {path, "invalid content", "not 0 or 1"}, {"CRC"});
+  // A non-unit rotation (w of frame 37, bone 0, scaled).
+  bytes = good;
+  const size_t w = chunk2 + 16 * nb * 12 + 5 * nb * 16;
+  const float two = 2.0f;
+  std::memcpy(bytes.data() + w, &two, 4);
+  fix_v4_crcs(bytes);
+  write_bytes(path, bytes);
+  expect_error([&] { load_tadb(path); }, {path, "invalid content", "frame 37", "non-unit"}, {"CRC"});
+}
+
+TEST(TadbIo, Version3FilesWithPhasesAndFeaturesStillLoad) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  TempDir dir;
+  const std::string path = dir.file("v3.tadb");
+  write_bytes(path, serialize_tadb_v3(chunk_db()));
+  const MotionDatabase back = load_tadb(path);
+  expect_identical(chunk_db(), back);
+  expect_same_extras(chunk_db(), back);
+  // Saved again, it is version 4 and the same database.
+  save_tadb(path, back);
+  EXPECT_EQ(read_bytes(path), serialize_tadb(chunk_db()));
+}
+
+// ---------------------------------------------------------------- AtomicFileWriter, CRC-32
+
+TEST(AtomicFileWriter, PiecesAppearUnderTheRealNameOnlyOnCommit) {
+  TempDir dir;
+  const std::string path = dir.file("out.bin");
+  {
+    AtomicFileWriter f(path, 8);  // a tiny buffer: small pieces buffered, large ones straight through
+    EXPECT_EQ(f.temp_path(), path + ".tmp." + std::to_string(::getpid()));
+    f.write("abc", 3);
+    f.write("0123456789abcdef", 16);
+    f.write("x", 1);
+    f.write("", 0);
+    f.write_at(1, "B", 1);   // on disk already
+    f.write_at(19, "X", 1);  // still in the buffer
+    EXPECT_EQ(f.size(), 20u);
+    EXPECT_FALSE(fs::exists(path));
+    EXPECT_TRUE(fs::exists(f.temp_path()));
+    expect_error([&] { f.write_at(19, "yz", 2); }, {path, "beyond the 20 bytes written"});
+    f.commit();
+    EXPECT_TRUE(f.committed());
+    expect_error([&] { f.write("y", 1); }, {path, "committed already"});
+    expect_error([&] { f.commit(); }, {path, "committed already"});
+  }
+  const std::vector<uint8_t> got = read_bytes(path);
+  EXPECT_EQ(std::string(got.begin(), got.end()), "aBc0123456789abcdefX");
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"out.bin"});
+}
+
+TEST(AtomicFileWriter, DestroyedWithoutCommitRemovesItsTemporaryAndKeepsTheOldFile) {
+  TempDir dir;
+  const std::string path = dir.file("keep.bin");
+  {
+    AtomicFileWriter f(path);
+    f.write("new", 3);
+  }
+  EXPECT_TRUE(dir.entries().empty());
+  write_file_atomic(path, "old", 3);
+  {
+    AtomicFileWriter f(path);
+    f.write(std::vector<uint8_t>(size_t{5} << 20, 7).data(), size_t{5} << 20);  // past the buffer: on disk
+  }
+  EXPECT_EQ(read_bytes(path), (std::vector<uint8_t>{'o', 'l', 'd'}));
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"keep.bin"});
+}
+
+TEST(AtomicFileWriter, ErrorsNameTheFileAndTheCause) {
+  TempDir dir;
+  const std::string missing = dir.file("no_such_dir/out.bin");
+  expect_error([&] { AtomicFileWriter f(missing); }, {missing + ".tmp.", "cannot open for writing", "No such file"});
+  const std::string blocked = dir.file("blocked");
+  fs::create_directories(blocked + "/inside");
+  {
+    AtomicFileWriter f(blocked);
+    f.write("x", 1);
+    expect_error([&] { f.commit(); }, {blocked, "cannot rename"});
+    expect_error([&] { f.write("y", 1); }, {blocked, "abandoned after an error"});
+  }
+  EXPECT_FALSE(has_temporary(dir));
+}
+
+TEST(AtomicFileWriter, CommitTogetherPutsEveryFileInPlace) {
+  TempDir dir;
+  const std::string a = dir.file("a.tadb"), b = dir.file("a.tadb.controls.csv"), c = dir.file("a.tadb.log");
+  write_file_atomic(a, "old", 3);
+  {
+    AtomicFileWriter fa(a), fb(b), fc(c);
+    fa.write("new-a", 5);
+    fb.write("new-b", 5);
+    fc.write("new-c", 5);
+    AtomicFileWriter::commit_together({&fa, &fb, &fc});
+    EXPECT_TRUE(fa.committed() && fb.committed() && fc.committed());
+  }
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"a.tadb", "a.tadb.controls.csv", "a.tadb.log"}));
+  EXPECT_EQ(read_bytes(a), (std::vector<uint8_t>{'n', 'e', 'w', '-', 'a'}));
+  // One companion blocked: the old main file is gone, the new one never came.
+  fs::remove(c);
+  fs::create_directories(c + "/blocker");
+  {
+    AtomicFileWriter fa(a), fb(b), fc(c);
+    fa.write("newer", 5);
+    expect_error([&] { AtomicFileWriter::commit_together({&fa, &fb, &fc}); }, {c, "rename"});
+    EXPECT_FALSE(fa.committed());
+  }
+  EXPECT_FALSE(fs::exists(a));
+  EXPECT_FALSE(has_temporary(dir));
+}
+
+uint32_t bytewise_crc32(const uint8_t* p, size_t n) {
+  uint32_t crc = ~0u;
+  for (size_t i = 0; i < n; ++i) {
+    crc ^= p[i];
+    for (int k = 0; k < 8; ++k) crc = (crc & 1) ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
+  }
+  return ~crc;
+}
+
+TEST(FileIo, Crc32IsTheIeeeCrcAndContinues) {
+  EXPECT_EQ(crc32("123456789", 9), 0xCBF43926u);  // the standard check value
+  EXPECT_EQ(crc32(nullptr, 0), 0u);
+  std::vector<uint8_t> data(300);
+  uint32_t seed = 7;
+  for (uint8_t& b : data) {
+    seed = seed * 1103515245u + 12345u;
+    b = static_cast<uint8_t>(seed >> 24);
+  }
+  for (size_t start : {0, 1, 3, 7}) {
+    for (size_t n = 0; n + start <= data.size(); n += 13) {
+      EXPECT_EQ(crc32(data.data() + start, n), bytewise_crc32(data.data() + start, n)) << start << " " << n;
+      const size_t half = n / 3;
+      EXPECT_EQ(crc32(data.data() + start + half, n - half, crc32(data.data() + start, half)),
+                crc32(data.data() + start, n));
+    }
+  }
+}
+
+// ---------------------------------------------------------------- by hand: throughput and peak memory
+//
+// Not run by default (no timing in a pass/fail). For docs and issue 14:
+//   export TRAJAUG_TADB_BENCH=/tmp/big.tadb TRAJAUG_TADB_BENCH_FRAMES=600000  # [TRAJAUG_TADB_BENCH_VERSION=3]
+//   /usr/bin/time -v test_motion --gtest_also_run_disabled_tests --gtest_filter='TadbBench.DISABLED_Save'
+//   /usr/bin/time -v test_motion --gtest_also_run_disabled_tests --gtest_filter='TadbBench.DISABLED_Load'
+double seconds_since(const std::chrono::steady_clock::time_point& t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+TEST(TadbBench, DISABLED_Save) {
+  TRAJAUG_SKIP_WITHOUT_SHARED(test_fixture::kXiaCaptures);
+  const char* path = std::getenv("TRAJAUG_TADB_BENCH");
+  const char* frames_text = std::getenv("TRAJAUG_TADB_BENCH_FRAMES");
+  const char* version_text = std::getenv("TRAJAUG_TADB_BENCH_VERSION");
+  ASSERT_NE(path, nullptr) << "set TRAJAUG_TADB_BENCH to the file to write";
+  const int frames = frames_text ? std::atoi(frames_text) : 600000;
+  const int version = version_text ? std::atoi(version_text) : 4;
+  const MotionDatabase& cap = capture_db();
+  MotionDatabase big;
+  big.reserve_frames(frames + cap.num_frames, cap.num_bones, cap.num_contacts());
+  while (big.num_frames < frames) big.append(cap);
+  const size_t bytes = big.bone_positions.size() * 52 + big.contacts.size() + 2 * big.gait_speed.size();
+  auto t0 = std::chrono::steady_clock::now();
+  if (version == 3) {
+    const std::vector<uint8_t> v3 = serialize_tadb_v3(big);
+    write_file_atomic(path, v3.data(), v3.size());
+  } else {
+    save_tadb(path, big);
+  }
+  const double s = seconds_since(t0);
+  std::printf("save v%d: %d frames x %d bones, %.1f MB of arrays, %.2f s, %.0f MB/s\n", version, big.num_frames,
+              big.num_bones, bytes / 1e6, s, bytes / 1e6 / s);
+}
+
+TEST(TadbBench, DISABLED_Load) {
+  const char* path = std::getenv("TRAJAUG_TADB_BENCH");
+  ASSERT_NE(path, nullptr) << "set TRAJAUG_TADB_BENCH to the file to read";
+  auto t0 = std::chrono::steady_clock::now();
+  const MotionDatabase db = load_tadb(path);
+  const double s = seconds_since(t0);
+  const double mb = static_cast<double>(fs::file_size(path)) / 1e6;
+  std::printf("load: %d frames x %d bones, %.1f MB file, %.2f s, %.0f MB/s\n", db.num_frames, db.num_bones, mb, s,
+              mb / s);
 }
 
 }  // namespace

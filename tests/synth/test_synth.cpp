@@ -244,7 +244,7 @@ TEST(Synth, GoldenBytesOfTheCaptureAndItsImport) {
   EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/walk1_subject5.bvh", 1 << 30)), "1b25e264116a5ba9");
   EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/walk1_subject5.contacts.csv", 1 << 30)), "21ee622a0725791e");
   EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/pushAndStumble1_subject5.bvh", 1 << 30)), "956d01570928f86b");
-  EXPECT_EQ(fnv1a64_hex(tadb), "9bafedda97ed39b2");
+  EXPECT_EQ(fnv1a64_hex(tadb), "816194b9b3961d9e");
   std::filesystem::remove_all(dir);
 }
 
