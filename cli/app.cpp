@@ -143,7 +143,10 @@ int run_cli(int argc, char** argv) {
   auto* aug = app.add_subcommand("augment", "synthesize an augmented database by steering motion matching along random controls");
   std::string aug_source, aug_out, aug_bvh;
   aug->add_option("--source", aug_source, "source .tadb")->required()->check(CLI::ExistingFile);
-  aug->add_option("--out", aug_out, "output .tadb (the controls go beside it as OUT.controls.csv)")->required();
+  aug->add_option("--out", aug_out,
+                  "output .tadb, streamed (beside it: the controls as OUT.controls.csv, the gait x direction "
+                  "histograms as OUT.cells.csv)")
+      ->required();
   aug->add_option("--bvh", aug_bvh, "also write every range of the output as BVH into DIR");
 
   // coverage
