@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 PACKAGES=(
   cmake g++ make ccache pkg-config
   libtorch-dev libopenblas0-openmp libgloo-dev
-  libeigen3-dev libnanoflann-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
+  libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-matplotlib
 )
