@@ -41,9 +41,11 @@ struct MotionMatchingOptions {
   // character root's ground position is shifted by the mean of what those
   // joints slid beyond the playing clip's own foot motion (a transition's
   // blend otherwise drags planted feet). Only the root moves; every joint is
-  // the animation's. docs/AUGMENTATION.md has the measurements.
-  bool pin_planted_feet = true;
-  FootLockOptions foot_lock;       // IK post-process of the output pose (section `foot_lock:`; off by default)
+  // the animation's. Off by default: it moves the root off the clip's root
+  // motion and motion matching then follows the stick worse (6 of 15 quick
+  // runs failed the follow gate). docs/AUGMENTATION.md has the measurements.
+  bool pin_planted_feet = false;
+  FootLockOptions foot_lock;       // IK post-process of the output pose (section `foot_lock:`; on by default)
 
   // Section `motion_matching:` (keys as the fields; `features:` and
   // `simulation:` subsections). `clamp_distance_m` is still read here too, as

@@ -17,7 +17,7 @@ namespace trajaug {
 class YamlMap;
 
 struct FootLockOptions {
-  bool enabled = false;  // off by default: the paper used no IK; motion matching pins planted feet instead
+  bool enabled = true;  // false is the paper's setting (no IK); docs/AUGMENTATION.md has both
   float unlock_radius_m = 0.2f;  // a locked toe farther than this from its animation lets go
   float halflife_s = 0.1f;       // fade of the correction after unlocking
 
