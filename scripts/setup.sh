@@ -10,7 +10,11 @@ PACKAGES=(
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-matplotlib
+  slurm-wlm munge chromium
 )
+# Node and npm for the report's player and its browser test: Debian's, unless
+# the machine already has a node with npm (another origin's nodejs would clash).
+if ! command -v npm > /dev/null 2>&1; then PACKAGES+=(nodejs npm); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -22,6 +26,16 @@ if ((${#missing[@]})); then
   if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+fi
+
+# three.js (the report's player) and puppeteer-core (its browser test) from
+# the npm registry into third_party/node (ignored by git), pinned versions.
+NODE_DIR=third_party/node
+if [ ! -f "$NODE_DIR/node_modules/three/build/three.module.js" ] || \
+   [ ! -d "$NODE_DIR/node_modules/puppeteer-core" ]; then
+  mkdir -p "$NODE_DIR"
+  echo "setup: npm install three puppeteer-core into $NODE_DIR"
+  npm install --prefix "$NODE_DIR" --no-audit --no-fund --loglevel=error three@0.170.0 puppeteer-core@23.11.1
 fi
 
 BUILD_DIR=build
