@@ -84,9 +84,28 @@ target_link_libraries(trajaug_train PUBLIC trajaug_models trajaug_control trajau
 if(TRAJAUG_WITH_TORCH)
   trajaug_library(trajaug_train_torch train/torch)
   target_link_libraries(trajaug_train_torch PUBLIC trajaug_train trajaug_torch)
+  # Data-parallel training (train/torch/distributed.cpp): c10d's ProcessGroupGloo
+  # is declared only under USE_C10D_GLOO; Debian's libtorch_cpu exports it.
+  target_compile_definitions(trajaug_train_torch PRIVATE USE_C10D_GLOO)
 endif()
 trajaug_library(trajaug_eval eval)
 target_link_libraries(trajaug_eval PUBLIC trajaug_models trajaug_augment trajaug_control trajaug_motion)
+# The report and its three.js player (report/): clips, the page, Table 1 as
+# HTML. The player's page code is embedded; three.js is read at run time from
+# $TRAJAUG_THREE_JS or this tree's third_party/node (scripts/setup.sh).
+set(TRAJAUG_PLAYER_CPP ${CMAKE_BINARY_DIR}/generated/report/embedded_player.cpp)
+add_custom_command(
+  OUTPUT ${TRAJAUG_PLAYER_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${TRAJAUG_PLAYER_CPP} -DDIR=${CMAKE_SOURCE_DIR}/report
+          -P ${CMAKE_SOURCE_DIR}/cmake/embed_report.cmake
+  DEPENDS ${CMAKE_SOURCE_DIR}/report/player.js ${CMAKE_SOURCE_DIR}/report/player.css
+          ${CMAKE_SOURCE_DIR}/cmake/embed_report.cmake
+  COMMENT "Embedding the report player")
+find_package(ZLIB REQUIRED)
+trajaug_library(trajaug_report report ${TRAJAUG_PLAYER_CPP})
+target_link_libraries(trajaug_report PUBLIC trajaug_eval ZLIB::ZLIB)
+target_compile_definitions(trajaug_report PRIVATE
+  TRAJAUG_THREE_CJS="${CMAKE_SOURCE_DIR}/third_party/node/node_modules/three/build/three.cjs")
 # One function per subcommand (commands/commands.h); those that train are in
 # commands/torch/, or refuse from commands/without_torch/ in a build
 # without LibTorch: the one place that knows.
@@ -101,6 +120,7 @@ target_link_libraries(trajaug_commands PUBLIC trajaug_eval trajaug_train trajaug
 if(TRAJAUG_WITH_TORCH)
   target_link_libraries(trajaug_commands PUBLIC trajaug_train_torch)
 endif()
+target_link_libraries(trajaug_commands PUBLIC trajaug_report)
 # Where `trajaug reproduce` finds its figure script (overridable with --figure-script).
 target_compile_definitions(trajaug_commands PRIVATE TRAJAUG_SCRIPTS_DIR="${CMAKE_SOURCE_DIR}/scripts")
 
@@ -139,12 +159,25 @@ if(TRAJAUG_BUILD_TESTS)
     # The fused LMM training step against its autograd oracle (tests/train/torch/).
     trajaug_test(test_train_torch train/torch trajaug_train_torch)
   endif()
+  trajaug_test(test_report report trajaug_report trajaug_synth)
+  # The player in a real browser (headless Chromium + puppeteer-core): exits 77
+  # (skipped) when chromium, node or third_party/node is missing.
+  add_test(NAME report_browser COMMAND bash ${CMAKE_SOURCE_DIR}/tests/report/browser_test.sh $<TARGET_FILE:trajaug>
+           ${CMAKE_BINARY_DIR}/report_browser)
+  set_tests_properties(report_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   trajaug_test(test_commands commands trajaug_commands)
   trajaug_test(test_cli cli trajaug_cli)
   add_dependencies(test_cli trajaug)
   target_compile_definitions(test_cli PRIVATE TRAJAUG_BINARY="$<TARGET_FILE:trajaug>")
   if(TRAJAUG_WITH_TORCH)
     target_compile_definitions(test_cli PRIVATE TRAJAUG_HAVE_TORCH=1)
+    # The reproduction chain through a real single-node Slurm (munged, slurmctld,
+    # slurmd on localhost; tests/slurm/run_slurm_test.sh): exits 77 (skipped)
+    # only when the cluster cannot be started (not root, slurm-wlm or munge
+    # missing, a daemon that does not come up).
+    add_test(NAME slurm_chain COMMAND bash ${CMAKE_SOURCE_DIR}/tests/slurm/run_slurm_test.sh $<TARGET_FILE:trajaug>
+             ${CMAKE_SOURCE_DIR})
+    set_tests_properties(slurm_chain PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
   endif()
 endif()
 

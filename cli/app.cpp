@@ -138,6 +138,26 @@ int run_cli(int argc, char** argv) {
       ->check(CLI::Range(1, 256));
   rep->add_flag("--no-figures", rep_no_figures, "skip the figures (matplotlib)");
   rep->add_option("--figure-script", rep_script, "the figure script (default: the source tree's scripts/plot_reproduce.py)");
+  // Stages as units of work (docs/DISTRIBUTED.md).
+  ReproduceArgs rep_units;
+  int rep_train_threads = 0;
+  auto* rep_plan = rep->add_flag("--plan", rep_units.plan, "print the stage graph as JSON (each stage's inputs, outputs, "
+                                 "thread budget and the command that runs it alone); run nothing");
+  auto* rep_stage = rep->add_option("--stage", rep_units.stage, "run only this stage of the plan (its inputs must be "
+                                    "current; 'table': the evaluation and the table, after every other stage)");
+  auto* rep_slurm = rep->add_option("--slurm", rep_units.slurm, "write DIR/submit.sh: one sbatch job per stage, each "
+                                    "after the jobs of the stages it reads; run nothing");
+  rep_plan->excludes(rep_stage)->excludes(rep_slurm);
+  rep_stage->excludes(rep_slurm);
+  rep->add_option("--slurm-time", rep_units.slurm_time_min, "with --slurm: every job's time limit in minutes "
+                  "(default: 120 for the data stages and the table, 1440 for training)")
+      ->check(CLI::Range(1, 10000000))->needs(rep_slurm);
+  rep->add_option("--slurm-mem", rep_units.slurm_mem_mb, "with --slurm: every job's memory in MB (default 8192)")
+      ->check(CLI::Range(1, 100000000))->needs(rep_slurm);
+  rep->add_option("--slurm-sbatch", rep_units.slurm_sbatch, "with --slurm: more sbatch options for every job, e.g. "
+                  "'--partition=cpu --account=lab'")->needs(rep_slurm);
+  rep->add_option("--train-threads", rep_train_threads, "LibTorch threads of the training stages (default: --threads "
+                  "when given, else 1; part of the training stages' keys)")->check(CLI::Range(1, 1024));
 
   // augment
   auto* aug = app.add_subcommand("augment", "synthesize an augmented database by steering motion matching along random controls");
@@ -197,6 +217,28 @@ int run_cli(int argc, char** argv) {
   train_mann_cmd->add_option("--out", tm_out, "output directory (mann.bin, checkpoint, loss log)")->required();
   train_mann_cmd->add_flag("--resume", tm_resume, "continue from the checkpoint in --out");
 
+  // launch
+  auto* launch = app.add_subcommand("launch", "run a command as N ranks of one data-parallel job on this machine "
+                                    "(torchrun's environment; docs/DISTRIBUTED.md)");
+  LaunchArgs la;
+  launch->add_option("--nproc", la.nproc, "number of ranks (processes)")->required()->check(CLI::Range(1, 1024));
+  launch->add_option("--master-port", la.master_port, "the rendezvous port on 127.0.0.1 (default 29500)")
+      ->check(CLI::Range(1, 65535));
+  launch->add_option("command", la.command, "the command after --, e.g. -- trajaug train lmm --db D --out O")
+      ->required();
+
+  // view
+  auto* view = app.add_subcommand("view", "write the three.js player (an offline HTML page) for BVH files, .tadb "
+                                  "ranges and evaluation clips, or a reproduce folder's report.html");
+  std::vector<std::string> view_files;
+  std::string view_out, view_profile, view_report;
+  view->add_option("files", view_files, "BVH files, FILE.tadb[:RANGE[:FIRST-END]] (range 0 by default; frames "
+                   "within the range, END exclusive) and .clip.js files (reproduce's eval/)");
+  view->add_option("--out", view_out, "output folder: OUT/index.html, OUT/player/, OUT/clips/ (default trajaug-view)");
+  view->add_option("--profile", view_profile, "skeleton profile of the BVH files (default: the first that fits)");
+  view->add_option("--report", view_report, "write DIR/report.html of this reproduce folder again (Table 1, figures, "
+                   "player)")->check(CLI::ExistingDirectory);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -253,6 +295,13 @@ int run_cli(int argc, char** argv) {
       a.jobs = rep_jobs;
       a.figures = !rep_no_figures;
       a.figure_script = rep_script;
+      a.plan = rep_units.plan;
+      a.stage = rep_units.stage;
+      a.slurm = rep_units.slurm;
+      a.slurm_time_min = rep_units.slurm_time_min;
+      a.slurm_mem_mb = rep_units.slurm_mem_mb;
+      a.slurm_sbatch = rep_units.slurm_sbatch;
+      if (rep_train_threads > 0) config.train_threads = rep_train_threads;
       run_reproduce_command(a, config);
     } else if (*aug) {
       run_augment(AugmentArgs{aug_source, aug_out, aug_bvh}, config);
@@ -260,12 +309,16 @@ int run_cli(int argc, char** argv) {
       run_coverage(CoverageArgs{cov_dbs, cov_out, cov_samples, cov_seed}, config);
     } else if (*exp) {
       run_export(ExportArgs{exp_db, exp_bvh, exp_holden}, config);
+    } else if (*view) {
+      run_view(ViewArgs{view_files, view_out, view_profile, view_report}, config);
     } else if (*ph) {
       run_phases(PhasesArgs{ph_db, ph_out, ph_work, ph_resume}, config);
     } else if (*train_mann_cmd) {
       run_train_mann(TrainArgs{tm_db, tm_out, tm_resume, {}}, config);
     } else if (*train_lmm_cmd) {
       run_train_lmm(TrainArgs{tl_db, tl_out, tl_resume, tl_only}, config);
+    } else if (*launch) {
+      run_launch(la, config);
     }
   } catch (const Error& e) {
     spdlog::error("{}", e.what());

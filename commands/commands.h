@@ -113,6 +113,19 @@ struct TrainArgs {
 void run_train_mann(const TrainArgs& args, const Config& config);
 void run_train_lmm(const TrainArgs& args, const Config& config);
 
+// `launch`: runs `command` as `nproc` ranks of one data-parallel job on this
+// machine (torchrun's environment: RANK, WORLD_SIZE, LOCAL_RANK,
+// LOCAL_WORLD_SIZE, MASTER_ADDR=127.0.0.1, MASTER_PORT), forwarding each
+// rank's stdout and stderr line by line prefixed "[rank N] ". When a rank
+// exits non-zero or is killed, the others are stopped (SIGTERM, then SIGKILL
+// after 5 s) and Error names the rank that failed first. Needs no LibTorch.
+struct LaunchArgs {
+  int nproc = 1;
+  int master_port = 29500;
+  std::vector<std::string> command;  // program (searched on PATH) and its arguments
+};
+void run_launch(const LaunchArgs& args, const Config& config);
+
 // `reproduce`: the paper's Table 1 (commands/reproduce.h has the chain).
 struct ReproduceArgs {
   std::string out;
@@ -122,8 +135,27 @@ struct ReproduceArgs {
   int jobs = 0;                 // stages at once; 0: one per core
   bool figures = true;
   std::string figure_script;    // empty: the source tree's scripts/plot_reproduce.py
+  // Stages as units of work (commands/reproduce.h, docs/DISTRIBUTED.md).
+  bool plan = false;             // print the stage graph as JSON; run nothing
+  std::string stage;             // run this one stage ("table": the evaluation and the table)
+  std::string slurm;             // write DIR/submit.sh (one sbatch per stage); run nothing
+  int slurm_time_min = 0;        // every stage's --time; 0: per kind (data and table 120, training 1440)
+  int slurm_mem_mb = 8192;       // every stage's --mem
+  std::string slurm_sbatch;      // extra sbatch words for every stage
 };
 void run_reproduce_command(const ReproduceArgs& args, const Config& config);
+
+// `view`: the report's three.js player (report/, docs/REPORT.md) for BVH
+// files, .tadb ranges (FILE.tadb[:RANGE[:FIRST-END]]) and player clips
+// (.clip.js, reproduce's eval/), side by side in OUT/index.html; or, with
+// `report`, a reproduce folder's report.html written again.
+struct ViewArgs {
+  std::vector<std::string> files;
+  std::string out;      // empty: trajaug-view
+  std::string profile;  // for BVH files; empty: the first embedded profile that fits
+  std::string report;   // a reproduce folder
+};
+void run_view(const ViewArgs& args, const Config& config);
 
 // "1,2,3" -> {1, 2, 3}; throws Error naming the bad item.
 std::vector<uint64_t> parse_seeds(const std::string& text);

@@ -41,8 +41,26 @@
 // the content of its outputs. Evaluation always reruns (a minute for one
 // seed of quick, a few for three).
 //
+// Units of work (docs/DISTRIBUTED.md): `--plan` prints the stage graph as
+// JSON (commands/stage_plan.h: each stage's id, key, after, outputs, thread
+// budget, time limit and the command that runs it alone), ending with the
+// stage `table` (test sets, evaluation, the table, the figures: what follows
+// the graph in the single run), after every other stage. `--stage ID` runs
+// that one stage in this process against OUT/cache (StageGraph::run_one): it
+// refuses while a stage it reads is not current, skips a current one, and
+// holds OUT/cache/ID.lock while it runs, so any number of processes on any
+// machines sharing OUT may run stages at once. `--stage table` refuses until
+// every stage is current; it has no key (it always reruns, as the single
+// run's evaluation does). Running every plan command in the plan's order
+// writes the same bytes as the single run (table1.json's wall_s aside).
+// `--slurm DIR` writes DIR/submit.sh: one sbatch per stage with
+// --dependency=afterok on the stages it reads. The single run takes the same
+// locks (each stage's child, and `table` around the evaluation).
+//
 // The `reproduce:` section's settings (ReproduceSettings) are LibTorch-free, in
 // eval/reproduce.h; run_reproduce() exists only in builds with LibTorch.
+
+#include <optional>
 
 #include "commands/commands.h"
 #include "eval/table1.h"
@@ -52,7 +70,8 @@ namespace trajaug {
 // Runs (or resumes from the cache) the whole chain with `config` (which must
 // come from a file: its hash goes into the table); writes the table and
 // returns it. Throws Error when a stage fails (a controller that diverges on a
-// test set is not a failure: its cell says so).
-Table1 run_reproduce(const ReproduceArgs& args, const Config& config);
+// test set is not a failure: its cell says so). With --plan, --slurm or a
+// --stage other than `table`: nothing evaluated, std::nullopt.
+std::optional<Table1> run_reproduce(const ReproduceArgs& args, const Config& config);
 
 }  // namespace trajaug

@@ -11,7 +11,11 @@
 #include <memory>
 #include <thread>
 
+#include <cerrno>
+#include <cstring>
+
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -38,11 +42,11 @@ bool safe_name(const std::string& n) {
   });
 }
 
-bool fresh(const std::string& key_file, const StageSpec& s) {
-  if (!fs::exists(key_file)) return false;
-  if (read_text_file(key_file, 4096) != s.key + "\n") return false;
-  return std::all_of(s.outputs.begin(), s.outputs.end(), [](const std::string& p) { return fs::exists(p); });
-}
+// The exit status of a child that found its stage current once it held the
+// stage's lock (another process finished it meanwhile).
+constexpr int kChildFoundCurrent = 10;
+
+std::string key_path(const std::string& cache_dir, const std::string& name) { return cache_dir + "/" + name + ".key"; }
 
 std::string missing_output(const StageSpec& s) {
   for (const std::string& p : s.outputs) {
@@ -51,9 +55,46 @@ std::string missing_output(const StageSpec& s) {
   return {};
 }
 
+// Empty when the stage is current, else why not.
+std::string why_stale(const std::string& key_file, const StageSpec& s) {
+  if (!fs::exists(key_file)) return fmt::format("{} is absent (the stage never finished here)", key_file);
+  std::string text = read_text_file(key_file, 4096);
+  if (text != s.key + "\n") {
+    while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+    return fmt::format("{} holds key {}, but the config and inputs give {}", key_file, shorten(text), s.key);
+  }
+  const std::string missing = missing_output(s);
+  if (!missing.empty()) return fmt::format("its output {} is missing", missing);
+  return {};
+}
+
+bool fresh(const std::string& key_file, const StageSpec& s) { return why_stale(key_file, s).empty(); }
+
+// Holding the stage's lock: skips the stage when it became current meanwhile
+// (returns false), else removes its key, runs it, checks its outputs and
+// writes its key (returns true). Throws when the stage fails.
+bool run_locked(const StageSpec& s, const std::string& cache_dir, bool* waited) {
+  const StageLock lock(cache_dir, s.name);
+  if (waited) *waited = lock.waited();
+  const std::string key_file = key_path(cache_dir, s.name);
+  if (fresh(key_file, s)) {
+    spdlog::info("reproduce: {} is current (another process finished it while this one waited for {})", s.name,
+                 lock.path());
+    return false;
+  }
+  fs::remove(key_file);
+  s.make();
+  const std::string missing = missing_output(s);
+  if (!missing.empty()) fail("stage {} did not write {}", s.name, missing);
+  const std::string text = s.key + "\n";
+  write_file_atomic(key_file, text.data(), text.size());
+  return true;
+}
+
 // The child: the stage's output goes to its log, its exit status says whether
-// it succeeded. Never returns.
-[[noreturn]] void run_child(const StageSpec& s, const std::string& log) {
+// it succeeded (0), found the stage current under the lock
+// (kChildFoundCurrent) or failed. Never returns.
+[[noreturn]] void run_child(const StageSpec& s, const std::string& log, const std::string& cache_dir) {
   const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   if (fd < 0) _exit(3);
   ::dup2(fd, STDOUT_FILENO);
@@ -67,12 +108,7 @@ std::string missing_output(const StageSpec& s) {
   spdlog::set_default_logger(logger);
   int rc = 0;
   try {
-    s.make();
-    const std::string missing = missing_output(s);
-    if (!missing.empty()) {
-      spdlog::error("stage {} did not write {}", s.name, missing);
-      rc = 1;
-    }
+    rc = run_locked(s, cache_dir, nullptr) ? 0 : kChildFoundCurrent;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     rc = 1;
@@ -141,6 +177,73 @@ struct Reaper {
 };
 
 }  // namespace
+
+StageLock::StageLock(const std::string& cache_dir, const std::string& name) : path_(cache_dir + "/" + name + ".lock") {
+  fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) fail("stage lock: cannot open {}: {}", path_, std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) == 0) return;
+  if (errno == EWOULDBLOCK) {
+    waited_ = true;
+    spdlog::info("reproduce: {} is locked by another process ({}); waiting for it", name, path_);
+    int rc = 0;
+    while ((rc = ::flock(fd_, LOCK_EX)) != 0 && errno == EINTR) {
+    }
+    if (rc == 0) return;
+  }
+  const std::string why = std::strerror(errno);
+  ::close(fd_);
+  fail("stage lock: cannot lock {}: {} (the cache's filesystem must support flock)", path_, why);
+}
+
+StageLock::~StageLock() {
+  if (fd_ >= 0) ::close(fd_);  // releases the lock
+}
+
+const StageSpec& StageGraph::stage(const std::string& name) const {
+  for (const StageSpec& s : stages_) {
+    if (s.name == name) return s;
+  }
+  std::string names;
+  for (const StageSpec& s : stages_) names += (names.empty() ? "" : ", ") + s.name;
+  fail("stage graph: no stage '{}'; the stages are: {}", shorten(name), names);
+}
+
+std::string StageGraph::why_not_current(const std::string& name, const std::string& cache_dir) const {
+  return why_stale(key_path(cache_dir, name), stage(name));
+}
+
+void StageGraph::require_current(const std::vector<std::string>& names, const std::string& cache_dir,
+                                 const std::string& what) const {
+  for (const std::string& n : names) {
+    const std::string why = why_not_current(n, cache_dir);
+    if (!why.empty()) {
+      fail("reproduce: {} reads the outputs of stage {}, which is not current: {}; run stage {} first (reproduce "
+           "--stage {}, or the whole chain)",
+           what, n, why, n, n);
+    }
+  }
+}
+
+StageRunOneResult StageGraph::run_one(const std::string& name, const StageGraphOptions& o) const {
+  const StageSpec& s = stage(name);
+  fs::create_directories(o.cache_dir);
+  require_current(s.after, o.cache_dir, "stage " + name);
+  StageRunOneResult r;
+  if (fresh(key_path(o.cache_dir, name), s)) {
+    spdlog::info("reproduce: {} is current (key {})", name, s.key);
+    return r;
+  }
+  const auto t0 = Clock::now();
+  spdlog::info("reproduce: {} started (key {})", name, s.key);
+  try {
+    r.ran = run_locked(s, o.cache_dir, &r.waited);
+  } catch (const std::exception& e) {
+    fail("reproduce: stage {} failed: {}", name, e.what());
+  }
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (r.ran) spdlog::info("reproduce: {} done in {:.1f} s", name, r.seconds);
+  return r;
+}
 
 void StageGraph::add(StageSpec stage) {
   if (!safe_name(stage.name)) fail("stage graph: stage name '{}' must be letters, digits, '_', '-' or '.'", shorten(stage.name));
@@ -229,7 +332,6 @@ StageGraphResult StageGraph::run(const StageGraphOptions& o) const {
           continue;
         }
         if (static_cast<int>(running.size()) >= o.jobs) continue;
-        fs::remove(key_file(s));
         Running r;
         r.stage = i;
         r.log = o.log_dir + "/" + s.name + ".log";
@@ -238,7 +340,7 @@ StageGraphResult StageGraph::run(const StageGraphOptions& o) const {
         spdlog::default_logger()->flush();
         const pid_t pid = ::fork();
         if (pid < 0) fail("reproduce: cannot start stage {} (fork failed)", s.name);
-        if (pid == 0) run_child(s, r.log);
+        if (pid == 0) run_child(s, r.log, o.cache_dir);
         r.pid = pid;
         running.push_back(std::move(r));
         state[i] = State::kRunning;
@@ -269,19 +371,25 @@ StageGraphResult StageGraph::run(const StageGraphOptions& o) const {
       const size_t i = r.stage;
       const pid_t pid = r.pid;
       running.erase(running.begin() + static_cast<std::ptrdiff_t>(k));
-      const bool ok = got == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+      const bool found_current = got == pid && WIFEXITED(status) && WEXITSTATUS(status) == kChildFoundCurrent;
+      const bool ok = got == pid && WIFEXITED(status) && (WEXITSTATUS(status) == 0 || found_current);
       if (!ok) {
         // The reaper stops the others as this unwinds.
         fail("reproduce: stage {} failed ({}): {}; its log: {}", s.name,
              got == pid ? exit_text(status) : std::string("lost"), last_error(log), log);
       }
-      const std::string missing = missing_output(s);
-      if (!missing.empty()) fail("reproduce: stage {} did not write {}; its log: {}", s.name, missing, log);
-      const std::string text = s.key + "\n";
-      write_file_atomic(key_file(s), text.data(), text.size());
+      // The child wrote the key under the stage's lock; it must be there now.
+      const std::string why = why_stale(key_file(s), s);
+      if (!why.empty()) fail("reproduce: stage {} exited 0 but is not current: {}; its log: {}", s.name, why, log);
       state[i] = State::kDone;
       ++done;
       changed = true;
+      if (found_current) {
+        result.current.push_back(s.name);
+        spdlog::info("reproduce: {} is current (another process finished it; {}/{} stages done; running: {})", s.name,
+                     done, n, running_names());
+        continue;
+      }
       result.ran.push_back(s.name);
       spdlog::info("reproduce: {} done in {:.1f} s ({}/{} stages done; running: {})", s.name, secs, done, n,
                    running_names());

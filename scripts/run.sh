@@ -3,7 +3,8 @@
 # embedded procedural capture with the `quick` preset (`trajaug reproduce`):
 # the Original, Manual and TrajAug datasets, DeepPhase phases, MANN and the LMM
 # networks trained on each, every controller steered with the test sets, and
-# Table 1 with the coverage and the figures. About 20 minutes on 2 cores
+# Table 1 with the coverage and the figures, and report.html (the table, the
+# figures and a three.js player of every controller's motion). About 20 minutes on 2 cores
 # (docs/RESULTS.md; the stages run two at a time, `reproduce --jobs`).
 #
 # Output goes to ${TRAJAUG_OUT:-out/quick}; TRAJAUG_CONFIG picks another preset
@@ -16,7 +17,8 @@ CFG="${TRAJAUG_CONFIG:-configs/quick.yaml}"
 OUT="${TRAJAUG_OUT:-out/$(basename "$CFG" .yaml)}"
 mkdir -p "$OUT"
 build/bin/trajaug --config "$CFG" reproduce --out "$OUT"
-for f in "$OUT/table1.md" "$OUT/figures/coverage.png" "$OUT/figures/test_sets.png"; do
+for f in "$OUT/table1.md" "$OUT/figures/coverage.png" "$OUT/figures/test_sets.png" "$OUT/report.html" \
+         "$OUT/player/three.js"; do
   [ -s "$f" ] || { echo "run: $f is missing" >&2; exit 1; }
 done
-echo "run: Table 1 in $OUT/table1.md (also .csv, .json); figures in $OUT/figures/"
+echo "run: Table 1 in $OUT/table1.md (also .csv, .json); figures in $OUT/figures/; open $OUT/report.html"

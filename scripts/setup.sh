@@ -8,7 +8,7 @@ PACKAGES=(
   cmake g++ make ccache pkg-config
   libtorch-dev libopenblas0-openmp libgloo-dev
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libcli11-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
   python3 python3-numpy python3-matplotlib
   slurm-wlm munge chromium
 )

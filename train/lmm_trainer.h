@@ -61,6 +61,7 @@ struct LmmTrainReport {
   double ms_per_iteration = 0.0;
   // Where an iteration's time goes: batch + forward + losses, backward, update.
   double ms_forward = 0.0, ms_backward = 0.0, ms_update = 0.0;
+  double ms_allreduce = 0.0;  // data parallel (docs/DISTRIBUTED.md): the gradient all-reduce
 };
 
 // Trains `only` (or all three in order when empty) into `out_dir`. With

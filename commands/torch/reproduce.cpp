@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -24,6 +25,7 @@
 #include "commands/config.h"
 #include "commands/reproduce.h"
 #include "commands/stage_graph.h"
+#include "commands/stage_plan.h"
 #include "commands/stages.h"
 #include "commands/torch/training.h"
 #include "eval/reproduce.h"
@@ -39,6 +41,7 @@
 #include "motion/tadb_io.h"
 #include "motion/version.h"
 #include "motion/yaml_config.h"
+#include "report/reproduce_report.h"
 #include "train/lmm_trainer.h"
 #include "train/mann_trainer.h"
 #include "train/phase_trainer.h"
@@ -157,12 +160,81 @@ class StageCosts {
   mutable double bytes_per_frame_ = 0.0;
 };
 
+// The last stage of a plan: test sets, evaluation, the table and the figures
+// (everything after StageGraph::run in the single run). It has no cache key:
+// like the single run's evaluation it always reruns.
+constexpr const char* kTableStage = "table";
+
+bool is_training_stage(const std::string& id) {
+  return id.rfind("phases_", 0) == 0 || id.rfind("mann_", 0) == 0 || id.rfind("lmm_", 0) == 0;
+}
+
+// The plan of `reproduce --plan` and `--slurm` (commands/stage_plan.h): every
+// stage of the graph, then the table stage after all of them. Each command
+// repeats this run's options with the paths as they were given, behind a `cd`
+// to this directory when one of them is relative, so the stage's process
+// computes the same keys and writes the same bytes (table1's `preset` is the
+// config path as given). The thread budget is --threads for the data stages
+// and the table, the LibTorch thread count for training; every command also
+// gives --train-threads, which is in the training keys.
+StagePlan make_plan(const StageGraph& graph, const ReproduceArgs& o, const Config& config,
+                    const ReproduceSettings& s) {
+  const std::string exe = fs::read_symlink("/proc/self/exe").string();
+  auto relative = [](const std::string& p) { return !p.empty() && !fs::path(p).is_absolute(); };
+  const bool needs_cwd = relative(o.out) || relative(config.path) || relative(o.source_bvh) ||
+                         relative(o.figure_script) || (fs::is_regular_file(o.profile) && relative(o.profile));
+  const std::string cwd = needs_cwd ? fs::current_path().string() : std::string();
+  auto absolute = [](const std::string& p) { return fs::absolute(p).lexically_normal().string(); };
+  auto argv_for = [&](const std::string& id, int threads) {
+    std::vector<std::string> a = {exe, "--threads", std::to_string(threads)};
+    if (!config.path.empty()) a.insert(a.end(), {"--config", config.path});
+    a.insert(a.end(), {"reproduce", "--out", o.out});
+    if (!o.source_bvh.empty()) a.insert(a.end(), {"--source-bvh", o.source_bvh, "--profile", o.profile});
+    a.insert(a.end(), {"--seeds", fmt::format("{}", fmt::join(s.seeds, ",")), "--train-threads",
+                       std::to_string(config.train_threads), "--stage", id});
+    if (id == kTableStage && !o.figures) a.push_back("--no-figures");
+    if (id == kTableStage && !o.figure_script.empty()) a.insert(a.end(), {"--figure-script", o.figure_script});
+    return a;
+  };
+  auto time_of = [&](bool training) { return o.slurm_time_min > 0 ? o.slurm_time_min : training ? 1440 : 120; };
+  StagePlan plan;
+  plan.out = absolute(o.out);
+  PlannedStage table;
+  for (const StageSpec& st : graph.stages()) {
+    PlannedStage p;
+    p.id = st.name;
+    p.key = st.key;
+    p.after = st.after;
+    for (const std::string& f : st.outputs) p.outputs.push_back(absolute(f));
+    const bool training = is_training_stage(st.name);
+    p.threads = training ? config.train_threads : config.threads;
+    p.time_min = time_of(training);
+    p.cwd = cwd;
+    p.argv = argv_for(st.name, p.threads);
+    plan.stages.push_back(std::move(p));
+    table.after.push_back(st.name);
+  }
+  table.id = kTableStage;
+  for (const char* f : {"table1.md", "table1.csv", "table1.json"}) table.outputs.push_back(plan.out + "/" + f);
+  if (o.figures) table.outputs.push_back(plan.out + "/figures");
+  table.threads = config.threads;
+  table.time_min = time_of(false);
+  table.cwd = cwd;
+  table.argv = argv_for(kTableStage, table.threads);
+  plan.stages.push_back(std::move(table));
+  return plan;
+}
+
 }  // namespace
 
-Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
+std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config) {
   const auto t_start = std::chrono::steady_clock::now();
   if (config.path.empty()) fail("reproduce: give --config configs/PRESET.yaml (before the subcommand)");
   if (o.out.empty()) fail("reproduce: give --out DIR");
+  if (int(o.plan) + int(!o.stage.empty()) + int(!o.slurm.empty()) > 1) {
+    fail("reproduce: give at most one of --plan, --stage and --slurm");
+  }
+  const bool planning = o.plan || !o.slurm.empty();
   ReproduceSettings s = config.reproduce ? *config.reproduce
                                          : ReproduceSettings::from_yaml(config.yaml.map("reproduce"),
                                                                         fs::path(config.path).parent_path().string());
@@ -170,7 +242,7 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
   s.validate();
   const int jobs = o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   for (const char* dir : {"", "/datasets", "/phases", "/models", "/eval", "/coverage", "/test_sets", "/logs"}) {
-    fs::create_directories(o.out + std::string(dir));
+    if (!planning) fs::create_directories(o.out + std::string(dir));
   }
   StageGraph graph;
   auto section = [&](const std::string& name) { return config.section_text(name); };
@@ -391,8 +463,42 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
   go.jobs = jobs;
   go.cache_dir = o.out + "/cache";
   go.log_dir = o.out + "/logs";
-  spdlog::info("reproduce: {} stages, up to {} at a time (--jobs)", graph.stages().size(), jobs);
-  graph.run(go);
+  // --plan, --slurm: the stages as units of work (commands/stage_plan.h).
+  if (planning) {
+    const StagePlan plan = make_plan(graph, o, config, s);
+    if (o.plan) {
+      std::cout << stage_plan_json(plan) << std::flush;
+    } else {
+      write_slurm_submit(plan, o.slurm, SlurmOptions{o.slurm_mem_mb, o.slurm_sbatch});
+      spdlog::info("reproduce: wrote {}/submit.sh ({} jobs, one per stage); submit them with: bash {}/submit.sh",
+                   o.slurm, plan.stages.size(), o.slurm);
+    }
+    return std::nullopt;
+  }
+  // --stage ID: that stage alone, against the cache (StageGraph::run_one).
+  if (!o.stage.empty() && o.stage != kTableStage) {
+    const bool known = std::any_of(graph.stages().begin(), graph.stages().end(),
+                                   [&](const StageSpec& st) { return st.name == o.stage; });
+    if (!known) {
+      std::string names;
+      for (const StageSpec& st : graph.stages()) names += st.name + ", ";
+      fail("reproduce: --stage {}: no such stage; the stages are: {}{} (reproduce --plan lists them)",
+           shorten(o.stage), names, kTableStage);
+    }
+    graph.run_one(o.stage, go);
+    return std::nullopt;
+  }
+  if (o.stage == kTableStage) {
+    // The table reads every stage's outputs: all must be current.
+    std::vector<std::string> all;
+    for (const StageSpec& st : graph.stages()) all.push_back(st.name);
+    graph.require_current(all, go.cache_dir, "stage table");
+  } else {
+    spdlog::info("reproduce: {} stages, up to {} at a time (--jobs)", graph.stages().size(), jobs);
+    graph.run(go);
+  }
+  // One writer of the test sets, the evaluation, the table and the figures at a time.
+  const StageLock table_lock(go.cache_dir, kTableStage);
 
   // --- Test sets, at the source's rate.
   const MotionDatabase source = load_tadb(original.path);
@@ -473,6 +579,7 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
       const std::string stem = fmt::format("{}/eval/{}.{}.seed{}{}.{}", o.out, d.id, c, job.seed, budget_part, set.name);
       fs::remove(stem + ".path.csv");  // no stale output of an earlier run survives a failed one
       fs::remove(stem + ".json");
+      fs::remove(stem + ".clip.js");
       ControllerRecording rec;
       try {
         rec = run_controller(ctl.get(), source.skeleton, start, set);
@@ -493,6 +600,7 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
           fs::create_directories(bvh_dir);
           export_database_bvh(recording_database(rec, source, fs::path(stem).filename().string()), bvh_dir);
         }
+        if (job.budget == 1.0 && job.seed == s.seeds.front()) save_player_clip(stem, rec, source.skeleton, set, run);
         spdlog::info("reproduce: eval {} {} seed {}{} {}: FS {:.4f} m/frame@30Hz, R {:.3f} s ({}/{} turns), {}", d.title,
                      c, job.seed, budget_part, set.name, run.score.foot_skating.metres_per_frame_30hz,
                      run.score.responsiveness.mean_delay_s, run.score.responsiveness.completed,
@@ -566,17 +674,21 @@ Table1 run_reproduce(const ReproduceArgs& o, const Config& config) {
            why, cmd);
     }
   }
+  write_reproduce_report(o.out, t);  // OUT/report.html: Table 1, the figures, the player (report/)
   return t;
 }
 
 void run_reproduce_command(const ReproduceArgs& args, const Config& config) {
-  const Table1 t = run_reproduce(args, config);
+  const std::optional<Table1> table = run_reproduce(args, config);
+  if (!table) return;  // --plan, --slurm, or a --stage before the table
+  const Table1& t = *table;
   std::cout << table1_markdown(t);
   if (!t.complete()) spdlog::warn("reproduce: some cells have no score (see table1.md)");
   for (const Table1Run& r : t.runs) {
     if (r.ok && !r.score.follow.follows) {
-      spdlog::warn("reproduce: {} / {} / seed {} / {} does not follow the stick: {}", r.dataset, r.controller, r.seed,
-                   r.test_set, r.score.follow.verdict);
+      spdlog::warn("reproduce: {} / {} / seed {}{} / {} does not follow the stick: {}", r.dataset, r.controller, r.seed,
+                   r.budget < 1.0 ? fmt::format(" at {:g}% of its budget", 100.0 * r.budget) : std::string(), r.test_set,
+                   r.score.follow.verdict);
     }
   }
 }

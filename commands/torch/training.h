@@ -1,6 +1,8 @@
 #pragma once
 // The training stages shared by `trajaug phases` / `train mann` / `train lmm`
 // and reproduce: read the database, train, write the outputs; no printing.
+// Under a torchrun environment (WORLD_SIZE > 1; train/torch/distributed.h)
+// every rank trains its shard and only rank 0 writes.
 
 #include <cstdint>
 #include <optional>

@@ -9,36 +9,18 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 
+#include "tests/cli/cli_run.h"
 #include "tests/fixtures.h"
+
+#include <yaml-cpp/yaml.h>  // reads the JSON of reproduce --plan
 
 namespace {
 
-struct CliRun {
-  int code = -1;
-  std::string output;
-};
-
-// The binary under test: TRAJAUG_BINARY, or the environment variable
-// TRAJAUG_TEST_BINARY when set (to run this suite against another build).
-std::string binary() {
-  const char* env = std::getenv("TRAJAUG_TEST_BINARY");
-  return env && *env ? std::string(env) : std::string(TRAJAUG_BINARY);
-}
-
-// Runs the trajaug binary with a shell command line, capturing stdout+stderr.
-CliRun run(const std::string& args) {
-  const std::string cmd = binary() + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using trajaug_test::CliRun;
+using trajaug_test::binary;
+using trajaug_test::run;
 
 std::string temp_dir(const std::string& name) {
   const auto d = std::filesystem::temp_directory_path() / ("trajaug_cli_" + name + "_" + std::to_string(::getpid()));
@@ -506,7 +488,24 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
     EXPECT_NE(json.find("\"network\": \"mann\", \"seed\": 1, \"budget\": 1, \"iterations\": "), std::string::npos);
     EXPECT_NE(read_all(dir + "/out/table1.md").find("## Learning curves"), std::string::npos);
   }
-  // One job: the same bytes in every file (the table's wall time aside).
+  {
+    // report.html plays every controller on every test set: one clip per
+    // dataset x controller x set (the first seed, full budget), each listed.
+    const std::string html = read_all(dir + "/out/report.html");
+    int clips = 0;
+    for (const char* d : {"original", "manual", "trajaug"}) {
+      for (const char* c : {"mann", "lmm", "mm"}) {
+        for (const char* set : {"walk", "strafe", "run"}) {
+          const std::string clip = std::string("eval/") + d + "." + c + ".seed1." + set + ".clip.js";
+          EXPECT_TRUE(std::filesystem::exists(dir + "/out/" + clip)) << clip;
+          clips += html.find(clip) != std::string::npos;
+        }
+      }
+    }
+    EXPECT_EQ(clips, 27) << "report.html lists " << clips << " of the 27 clips";
+  }
+  // One job: the same bytes in every file (the table's wall time aside:
+  // table1.md and report.html show it, and report.html the folder's name).
   const CliRun one = run("--config " + cfg + " --log-level warn reproduce --out " + dir + "/one --no-figures --jobs 1");
   ASSERT_EQ(one.code, 0) << one.output;
   {
@@ -514,7 +513,7 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
     for (const auto& e : std::filesystem::recursive_directory_iterator(dir + "/out")) {
       if (!e.is_regular_file()) continue;
       const std::string rel = std::filesystem::relative(e.path(), dir + "/out").string();
-      if (rel.rfind("logs/", 0) == 0 || rel == "table1.md" || rel == "table1.json") continue;
+      if (rel.rfind("logs/", 0) == 0 || rel == "table1.md" || rel == "table1.json" || rel == "report.html") continue;
       ASSERT_TRUE(std::filesystem::exists(dir + "/one/" + rel)) << rel;
       EXPECT_EQ(read_all(e.path().string()), read_all(dir + "/one/" + rel)) << rel << " differs between --jobs 2 and 1";
       ++compared;
@@ -830,6 +829,162 @@ TEST(Scripts, PlotScriptsRunDebiansPython) {
     ++scripts;
   }
   EXPECT_GE(scripts, 5);
+}
+
+}  // namespace
+
+namespace {
+
+// Stages as units of work (issue 16; commands/reproduce.h): the chain of
+// tests/data/stages_mini.yaml (every stage kind of the tiny chain, smaller
+// budgets) run stage by stage from `reproduce --plan`, against one
+// `reproduce`. In turn:
+//  - the plan parses and lists every stage with its after, outputs, budget and
+//    command, in an order where every stage comes after what it reads, ending
+//    with `table` after all others;
+//  - --stage on a stage whose input is not current fails, naming the input;
+//    so does --stage table; an unknown stage lists the stages;
+//  - two `--stage original` at once: one runs it, the other skips it (before
+//    or after waiting for its lock) — the stage is made once;
+//  - every other plan command in plan order; a rerun of one is skipped;
+//  - every file equals the single run's (table1.json apart from wall_s;
+//    table1.md and report.html, which show the wall time, apart).
+TEST(CliPipeline, ReproduceStageByStageEqualsTheSingleRun) {
+#ifndef TRAJAUG_HAVE_TORCH
+  GTEST_SKIP() << "reproduce needs LibTorch";
+#else
+  const std::string dir = temp_dir("stages");
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/tests/data/stages_mini.yaml";
+  const CliRun plan_run = run("--threads 1 --log-level warn --config " + cfg + " reproduce --out " + dir +
+                              "/st --no-figures --plan");
+  ASSERT_EQ(plan_run.code, 0) << plan_run.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/st")) << "--plan wrote something";
+  const YAML::Node plan = YAML::Load(plan_run.output);
+  ASSERT_EQ(plan["format"].as<std::string>(), "trajaug-plan");
+  const YAML::Node stages = plan["stages"];
+  ASSERT_GE(stages.size(), 16u);  // 3 datasets, 3 phases, 3 MANN, 6 LMM (with the p50 stages), the table
+  std::vector<std::string> ids, commands;
+  for (const YAML::Node& st : stages) {
+    const std::string id = st["id"].as<std::string>();
+    for (const YAML::Node& a : st["after"]) {
+      EXPECT_NE(std::find(ids.begin(), ids.end(), a.as<std::string>()), ids.end()) << id << " before its input " << a;
+    }
+    EXPECT_GE(st["outputs"].size(), 1u) << id;
+    for (const YAML::Node& f : st["outputs"]) {
+      EXPECT_EQ(f.as<std::string>().rfind(dir + "/st/", 0), 0u) << id << ": " << f;
+    }
+    EXPECT_EQ(st["threads"].as<int>(), 1) << id;
+    const std::string command = st["command"].as<std::string>();
+    EXPECT_NE(command.find(" --stage " + id), std::string::npos) << command;
+    EXPECT_EQ(command.rfind("/", 0), 0u) << "starts with the absolute binary: " << command;  // every path is absolute here
+    ids.push_back(id);
+    commands.push_back(command + " > " + dir + "/" + id + ".log 2>&1");
+  }
+  for (const char* id : {"original", "manual", "trajaug", "phases_trajaug", "mann_manual_seed1", "lmm_original_seed1_p50",
+                         "lmm_original_seed1"}) {
+    EXPECT_NE(std::find(ids.begin(), ids.end(), id), ids.end()) << id;
+  }
+  ASSERT_EQ(ids.back(), "table");
+  EXPECT_EQ(stages[stages.size() - 1]["after"].size(), ids.size() - 1);
+  EXPECT_EQ(stages[1]["after"][0].as<std::string>(), "original");
+
+  // Inputs not current: refused, naming them.
+  const std::string base = "--threads 1 --config " + cfg + " reproduce --out " + dir + "/st --no-figures";
+  const CliRun early = run(base + " --stage mann_original_seed1");
+  EXPECT_EQ(early.code, 1) << early.output;
+  EXPECT_NE(early.output.find("stage mann_original_seed1 reads the outputs of stage phases_original, which is not "
+                              "current"), std::string::npos) << early.output;
+  const CliRun early_table = run(base + " --stage table");
+  EXPECT_EQ(early_table.code, 1) << early_table.output;
+  EXPECT_NE(early_table.output.find("stage table reads the outputs of stage original, which is not current"),
+            std::string::npos) << early_table.output;
+  const CliRun unknown = run(base + " --stage mann_seed9");
+  EXPECT_EQ(unknown.code, 1);
+  EXPECT_NE(unknown.output.find("no such stage; the stages are: original, manual"), std::string::npos) << unknown.output;
+  EXPECT_EQ(run(base + " --stage original --plan").code, 2);  // one of --plan, --stage, --slurm
+
+  // The single run, beside the stage path (the two share the cores).
+  CliRun one;
+  std::thread single([&] {
+    one = run("--threads 1 --log-level warn --config " + cfg + " reproduce --out " + dir + "/one --no-figures --jobs 1");
+  });
+  struct Joiner {  // an ASSERT that returns early still waits for it
+    std::thread& t;
+    ~Joiner() {
+      if (t.joinable()) t.join();
+    }
+  } joiner{single};
+
+  // Two writers of one stage at once: made once.
+  ASSERT_EQ(ids[0], "original");
+  auto shell_word = [](const std::string& text) {  // in single quotes, for bash -c
+    std::string out = "'";
+    for (char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return out + "'";
+  };
+  const std::string two = "(" + commands[0] + ") & (" + replace(commands[0], "original.log", "original2.log") + ") & wait";
+  ASSERT_EQ(std::system(("bash -c " + shell_word(two)).c_str()), 0);
+  const std::string log1 = read_all(dir + "/original.log"), log2 = read_all(dir + "/original2.log");
+  const int made = int(log1.find("original done in") != std::string::npos) + int(log2.find("original done in") != std::string::npos);
+  const int skipped = int(log1.find("original is current") != std::string::npos) +
+                      int(log2.find("original is current") != std::string::npos);
+  EXPECT_EQ(made, 1) << log1 << "\n---\n" << log2;
+  EXPECT_EQ(skipped, 1) << log1 << "\n---\n" << log2;
+  for (size_t i = 1; i < commands.size(); ++i) {
+    ASSERT_EQ(std::system(commands[i].c_str()), 0) << ids[i] << ":\n" << read_all(dir + "/" + ids[i] + ".log");
+  }
+  const CliRun again = run(base + " --stage lmm_trajaug_seed1");
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_NE(again.output.find("lmm_trajaug_seed1 is current"), std::string::npos) << again.output;
+  EXPECT_EQ(again.output.find(" done in "), std::string::npos) << again.output;
+
+  single.join();
+  ASSERT_EQ(one.code, 0) << one.output;
+  int compared = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir + "/one")) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = std::filesystem::relative(e.path(), dir + "/one").string();
+    // table1.md and report.html show the wall time (and report.html the folder's name).
+    if (rel.rfind("logs/", 0) == 0 || rel == "table1.md" || rel == "table1.json" || rel == "report.html") continue;
+    ASSERT_TRUE(std::filesystem::exists(dir + "/st/" + rel)) << rel;
+    EXPECT_EQ(read_all(e.path().string()), read_all(dir + "/st/" + rel)) << rel << " differs from the single run";
+    ++compared;
+  }
+  EXPECT_GT(compared, 60);
+  auto without_wall = [](std::string text) {
+    const size_t at = text.find("\"wall_s\": ");
+    return at == std::string::npos ? text : text.erase(at, text.find(',', at) - at);
+  };
+  EXPECT_EQ(without_wall(read_all(dir + "/st/table1.json")), without_wall(read_all(dir + "/one/table1.json")));
+  std::filesystem::remove_all(dir);
+#endif
+}
+
+// reproduce --slurm writes the submit script of the plan (its content is
+// tests/commands/test_stage_plan.cpp's; the real cluster run is
+// tests/slurm/run_slurm_test.sh): one sbatch per stage, the table's after
+// every other's; nothing runs.
+TEST(CliPipeline, ReproduceSlurmWritesTheSubmitScript) {
+#ifndef TRAJAUG_HAVE_TORCH
+  GTEST_SKIP() << "reproduce needs LibTorch";
+#else
+  const std::string dir = temp_dir("slurm_script");
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/tests/data/stages_mini.yaml";
+  const CliRun r = run("--threads 2 --config " + cfg + " reproduce --out " + dir + "/out --slurm " + dir +
+                       "/slurm --slurm-mem 300 --slurm-time 15 --slurm-sbatch --qos=short");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out"));
+  const std::string sub = read_all(dir + "/slurm/submit.sh");
+  size_t sbatches = 0;
+  for (size_t at = 0; (at = sub.find("=$(\"$SBATCH\" --parsable", at)) != std::string::npos; ++at) ++sbatches;
+  EXPECT_EQ(sbatches, YAML::Load(read_all(dir + "/slurm/plan.json"))["stages"].size());
+  EXPECT_NE(sub.find("--job-name=trajaug-original --cpus-per-task=2 --time=15 --mem=300M"), std::string::npos) << sub;
+  EXPECT_NE(sub.find("--job-name=trajaug-mann_trajaug_seed1 --cpus-per-task=2 "), std::string::npos) << sub;
+  EXPECT_NE(sub.find("--qos=short"), std::string::npos);
+  EXPECT_NE(sub.find("--job-name=trajaug-table "), std::string::npos);
+  EXPECT_NE(read_all(dir + "/slurm/stages/table.sh").find("--stage table"), std::string::npos);
+  EXPECT_EQ(run("--config " + cfg + " reproduce --out " + dir + "/out --slurm-mem 300").code, 2);  // needs --slurm
+#endif
 }
 
 }  // namespace

@@ -6,14 +6,14 @@
 
 namespace trajaug {
 
-FlatParameters::FlatParameters(const std::vector<torch::Tensor>& parameters) {
+FlatParameters::FlatParameters(const std::vector<torch::Tensor>& parameters, size_t extra) {
   int64_t n = 0;
   for (const torch::Tensor& p : parameters) {
     if (p.scalar_type() != torch::kFloat32) fail("flat parameters: only float32 parameters are supported");
     n += p.numel();
   }
   values_ = torch::empty({n}, torch::kFloat32);
-  grads_ = torch::zeros({n}, torch::kFloat32);
+  grads_ = torch::zeros({n + static_cast<int64_t>(extra)}, torch::kFloat32);
   torch::NoGradGuard no_grad;
   int64_t offset = 0;
   for (torch::Tensor p : parameters) {

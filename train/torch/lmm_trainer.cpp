@@ -23,6 +23,7 @@
 #include "train/checkpoint.h"
 #include "train/column_stats.h"
 #include "train/lmm_trainer.h"
+#include "train/torch/distributed.h"
 #include "train/torch/train_loop.h"
 #include "train/torch/lmm_fused_step.h"
 #include "train/torch/nearest.h"
@@ -207,6 +208,7 @@ LmmTrainReport report_of(LmmNetwork n, const TrainLoopResult& t) {
   r.ms_forward = t.ms_forward;
   r.ms_backward = t.ms_backward;
   r.ms_update = t.ms_update;
+  r.ms_allreduce = t.ms_allreduce;
   return r;
 }
 
@@ -258,7 +260,11 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
 
   const std::vector<int> starts = d.window_starts(2);
   if (starts.empty()) fail("lmm decompressor: no range has 2 frames");
-  const int B = o.batch_size, nl = d.sizes.latent;
+  // Data parallel: every rank draws the global batch's windows from the same
+  // RNG and trains on its slice (train/torch/distributed.h).
+  ProcessGroup& group = process_group();
+  const BatchShard shard = batch_shard(group, o.batch_size, "lmm decompressor");
+  const int B = shard.size, nl = d.sizes.latent;
   TrainLoopSpec spec;
   loop_basics(spec, o, LmmNetwork::kDecompressor);
   spec.terms.assign(kDecompressorTermNames, kDecompressorTermNames + kDecompressorTerms);
@@ -289,8 +295,10 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   spec.step = [&](Random& rng, int64_t) {
     float* yb = fused.y();
     float* xb = fused.x();
-    for (int b = 0; b < B; ++b) {
+    for (int g = 0; g < shard.global; ++g) {
       const int s = starts[rng.index(static_cast<int>(starts.size()))];
+      const int b = g - shard.begin;
+      if (b < 0 || b >= B) continue;
       for (int w = 0; w < 2; ++w) {
         const int n = 2 * b + w;
         std::copy_n(d.y.data() + static_cast<size_t>(s + w) * d.cols, d.cols, yb + static_cast<size_t>(n) * d.cols);
@@ -303,6 +311,7 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   spdlog::info("lmm decompressor: {} frames, {} windows, compressor {} -> {}, decompressor {} -> {}", d.frames,
                starts.size(), din, d.sizes.latent, d.sizes.state(), d.sizes.decompressor_outputs());
   const LmmTrainReport r = report_of(LmmNetwork::kDecompressor, run_train_loop(spec, out_dir, resume));
+  if (!group.is_root()) return r;  // only rank 0 writes
 
   // The latent of every frame, the features, and the nets in Holden's formats.
   torch::NoGradGuard no_grad;
@@ -331,7 +340,7 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   return r;
 }
 
-HoldenLatent load_latent_for(const LmmData& d, const std::string& out_dir, const char* who) {
+HoldenLatent read_latent_for(const LmmData& d, const std::string& out_dir, const char* who) {
   const std::string path = out_dir + "/latent.bin";
   if (!std::filesystem::exists(path)) {
     fail("lmm {}: {} is missing: train the decompressor first (it writes the latent)", who, path);
@@ -340,6 +349,23 @@ HoldenLatent load_latent_for(const LmmData& d, const std::string& out_dir, const
   if (z.frames != d.frames || z.dims != d.sizes.latent) {
     fail("{}: {} frames x {} latent, the database and config need {} x {}", path, z.frames, z.dims, d.frames,
          d.sizes.latent);
+  }
+  return z;
+}
+
+// Rank 0 reads OUT/latent.bin and sends it to the other ranks (which touch no
+// file in OUT).
+HoldenLatent load_latent_for(const LmmData& d, const std::string& out_dir, const char* who) {
+  ProcessGroup& group = process_group();
+  HoldenLatent z;
+  if (group.is_root()) z = read_latent_for(d, out_dir, who);
+  if (group.distributed()) {
+    const std::string what = fmt::format("lmm {}: broadcast of the latent", who);
+    int32_t dims[2] = {z.frames, z.dims};
+    group.broadcast(dims, sizeof dims, what);
+    z.frames = dims[0];
+    z.dims = dims[1];
+    group.broadcast(z.values, what);
   }
   return z;
 }
@@ -373,7 +399,9 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
   const ColumnStats out = column_stats(deltas.data(), static_cast<int64_t>(deltas.size() / (nf + nl)), nf + nl, nf + nl);
   set_normalisation(stepper, in.mean, in_std, out.mean, out.std);
 
-  const int B = o.batch_size, S = nf + nl;
+  ProcessGroup& group = process_group();
+  const BatchShard shard = batch_shard(group, o.batch_size, "lmm stepper");  // as the decompressor's
+  const int B = shard.size, S = nf + nl;
   TrainLoopSpec spec;
   loop_basics(spec, o, LmmNetwork::kStepper);
   spec.terms = {"xval", "zval", "xvel", "zvel"};
@@ -387,8 +415,10 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
   StepperRollout rollout(stepper, B, W, nf, nl, d.dt);
   spec.step = [&](Random& rng, int64_t) {
     float* g = rollout.truth();
-    for (int b = 0; b < B; ++b) {
+    for (int i = 0; i < shard.global; ++i) {
       const int s = starts[rng.index(static_cast<int>(starts.size()))];
+      const int b = i - shard.begin;
+      if (b < 0 || b >= B) continue;
       for (int w = 0; w < W; ++w) {
         float* row = g + (static_cast<size_t>(w) * B + b) * S;
         std::copy_n(d.features.row(s + w), nf, row);
@@ -400,7 +430,7 @@ LmmTrainReport train_stepper(const LmmData& d, const LmmTrainOptions& o, const s
   spec.backward = [&] { rollout.backward(); };
   spdlog::info("lmm stepper: {} windows of {} frames, {} -> {}", starts.size(), W, nf + nl, nf + nl);
   const LmmTrainReport r = report_of(LmmNetwork::kStepper, run_train_loop(spec, out_dir, resume));
-  write_nnet(out_dir + "/stepper.bin", to_flat_net(stepper));
+  if (group.is_root()) write_nnet(out_dir + "/stepper.bin", to_flat_net(stepper));
   return r;
 }
 
@@ -423,7 +453,9 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   const BatchNearest nearest_of(index);
   std::vector<SearchResult> found;
 
-  const int B = o.batch_size;
+  ProcessGroup& group = process_group();
+  const BatchShard shard = batch_shard(group, o.batch_size, "lmm projector");  // as the decompressor's
+  const int B = shard.size;
   TrainLoopSpec spec;
   loop_basics(spec, o, LmmNetwork::kProjector);
   spec.terms = {"xval", "zval", "dist"};
@@ -438,9 +470,14 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
     // database's exact nearest frame to the noisy query (the KD-tree's answer,
     // found for the whole batch at once: train/torch/nearest.h).
     float* xhat = fused.query();
-    for (int b = 0; b < B; ++b) {
+    for (int i = 0; i < shard.global; ++i) {
       const float* x = d.features.row(rng.index(d.frames));
       const float sigma = static_cast<float>(rng.uniform());
+      const int b = i - shard.begin;
+      if (b < 0 || b >= B) {
+        for (int c = 0; c < nf; ++c) (void)rng.normal();  // another rank's item: the same draws
+        continue;
+      }
       float* q = xhat + static_cast<size_t>(b) * nf;
       for (int c = 0; c < nf; ++c) q[c] = x[c] + noise_std[c] * sigma * static_cast<float>(rng.normal());
     }
@@ -458,7 +495,7 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   spec.backward = [&] { fused.backward(); };
   spdlog::info("lmm projector: {} frames, {} -> {}", d.frames, nf, nf + nl);
   const LmmTrainReport r = report_of(LmmNetwork::kProjector, run_train_loop(spec, out_dir, resume));
-  write_nnet(out_dir + "/projector.bin", to_flat_net(projector));
+  if (group.is_root()) write_nnet(out_dir + "/projector.bin", to_flat_net(projector));
   return r;
 }
 
@@ -467,7 +504,8 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
 std::vector<LmmTrainReport> train_lmm(const MotionDatabase& db, const LmmTrainOptions& options,
                                       const std::string& out_dir, const std::vector<LmmNetwork>& only, bool resume) {
   options.validate();
-  std::filesystem::create_directories(out_dir);
+  batch_shard(process_group(), options.batch_size, "lmm");  // refuses a batch the ranks cannot split
+  if (process_group().is_root()) std::filesystem::create_directories(out_dir);
   torch::set_num_threads(std::max(1, options.threads));
   const LmmData data = build_data(db, options.architecture.latent);
   const std::vector<LmmNetwork> nets =
@@ -481,10 +519,10 @@ std::vector<LmmTrainReport> train_lmm(const MotionDatabase& db, const LmmTrainOp
     }
     const LmmTrainReport& r = reports.back();
     spdlog::info(
-        "lmm {}: {} iterations in {:.1f} s ({:.2f} ms/it: forward {:.2f}, backward {:.2f}, update {:.2f}), loss {:.4g} "
-        "-> {:.4g}",
-        lmm_network_name(n), r.iterations, r.seconds, r.ms_per_iteration, r.ms_forward, r.ms_backward, r.ms_update,
-        r.first_loss, r.final_loss);
+        "lmm {}: {} iterations in {:.1f} s ({:.2f} ms/it: forward {:.2f}, backward {:.2f}, all-reduce {:.2f}, update "
+        "{:.2f}), loss {:.4g} -> {:.4g}",
+        lmm_network_name(n), r.iterations, r.seconds, r.ms_per_iteration, r.ms_forward, r.ms_backward, r.ms_allreduce,
+        r.ms_update, r.first_loss, r.final_loss);
   }
   return reports;
 }

@@ -16,6 +16,7 @@
 #include "train/column_stats.h"
 #include "train/mann_trainer.h"
 #include "train/phase_trainer.h"
+#include "train/torch/distributed.h"
 #include "train/torch/train_loop.h"
 
 namespace trajaug {
@@ -47,7 +48,11 @@ Tensor to_tensor(const Eigen::VectorXf& v) {
 
 MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, const std::string& out_dir, bool resume) {
   o.validate();
-  std::filesystem::create_directories(out_dir);
+  // Data parallel: the epoch order is the global batch's; a rank trains on
+  // its slice of it (train/torch/distributed.h).
+  ProcessGroup& group = process_group();
+  const BatchShard shard = batch_shard(group, o.schedule.batch_size, "mann");
+  if (group.is_root()) std::filesystem::create_directories(out_dir);
   torch::set_num_threads(std::max(1, o.threads));
   // The pairs are the same bytes for any thread count: use every core.
   MannDataset data = build_mann_dataset(db, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
@@ -95,7 +100,7 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   std::vector<float> lengths(net.bone_lengths.begin() + 1, net.bone_lengths.end());
   const Tensor bone_len = torch::tensor(lengths);
 
-  const int B = o.schedule.batch_size;
+  const int B = shard.size;
   // With rollouts the batch items are runs of K consecutive pairs in one
   // range: pair i starts one when frames i .. i + K - 1 follow each other.
   const int K = o.rollout_frames;
@@ -103,14 +108,15 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   for (int i = 0; i + K <= data.size(); ++i) {
     if (data.frames[static_cast<size_t>(i + K - 1)] == data.frames[static_cast<size_t>(i)] + K - 1) starts.push_back(i);
   }
-  if (static_cast<int64_t>(starts.size()) < B) {
-    fail("mann: {} runs of {} consecutive training pairs (rollout_frames), fewer than one batch of {}", starts.size(), K, B);
+  if (static_cast<int64_t>(starts.size()) < shard.global) {
+    fail("mann: {} runs of {} consecutive training pairs (rollout_frames), fewer than one batch of {}", starts.size(), K,
+         shard.global);
   }
   const Tensor start_pair = torch::tensor(starts, torch::kInt64);
-  EpochOrder order(static_cast<int64_t>(starts.size()), B, o.seed, 2000);  // epoch e: a shuffle seeded by (seed, 2000 + e)
+  EpochOrder order(static_cast<int64_t>(starts.size()), shard.global, o.seed, 2000);  // epoch e: a shuffle seeded by (seed, 2000 + e)
   // An epoch: as many predictions as pairs (MannTrainOptions::rollout_frames).
   const int64_t per_epoch =
-      K == 1 ? order.batches_per_epoch() : std::max<int64_t>(1, static_cast<int64_t>(data.size()) / (int64_t{B} * K));
+      K == 1 ? order.batches_per_epoch() : std::max<int64_t>(1, static_cast<int64_t>(data.size()) / (int64_t{shard.global} * K));
   TrainLoopSpec spec;
   spec.name = "mann";
   spec.label = "mann";
@@ -164,6 +170,7 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
     snapshots.emplace_back(std::llround(f * static_cast<double>(spec.iterations)), snapshot_dir(f));
   }
   auto write_net = [&](const std::string& dir) {
+    if (!group.is_root()) return;  // only rank 0 writes
     std::filesystem::create_directories(dir);
     mann->eval();
     mann->export_weights(net);
@@ -174,9 +181,13 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
     for (const auto& [at, dir] : snapshots) {
       if (at == step) write_net(out_dir + "/" + dir);
     }
-    torch::manual_seed(mix_seed(o.seed, 1000000 + static_cast<uint64_t>(step)));  // dropout masks from the step
-    const Tensor first =
-        start_pair.index_select(0, torch::from_blob(const_cast<int64_t*>(order.batch(step)), {B}, torch::kInt64));
+    // Dropout masks and noise from the step; rank r > 0 draws its own (so a
+    // run with dropout or noise equals one process in distribution, not
+    // bit for bit; docs/DISTRIBUTED.md).
+    const uint64_t step_seed = mix_seed(o.seed, 1000000 + static_cast<uint64_t>(step));
+    torch::manual_seed(group.rank() == 0 ? step_seed : mix_seed(step_seed, static_cast<uint64_t>(group.rank())));
+    const Tensor first = start_pair.index_select(
+        0, torch::from_blob(const_cast<int64_t*>(order.batch(step)) + shard.begin, {B}, torch::kInt64));
     // Step k of the rollout sees pair first + k with the pose the net itself
     // predicted at step k - 1 (the gradient flows through the feedback); the
     // trajectory and gating inputs stay the data's. K = 1: teacher forcing.

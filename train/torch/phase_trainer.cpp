@@ -15,6 +15,7 @@
 #include "motion/random.h"
 #include "train/column_stats.h"
 #include "train/phase_trainer.h"
+#include "train/torch/distributed.h"
 #include "train/torch/train_loop.h"
 
 namespace trajaug {
@@ -72,9 +73,13 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   db.validate();
   if (db.num_bones < 2) fail("phases: the database has no joints besides the root");
   const int T = o.window_samples(db.fps), stride = o.stride(db.fps);
-  const int B = o.schedule.batch_size;
-  if (db.num_frames < B) fail("phases: {} frames, fewer than one batch of {}", db.num_frames, B);
-  std::filesystem::create_directories(work_dir);
+  // Data parallel: the epoch order is the global batch's; a rank trains on
+  // its slice of it (train/torch/distributed.h).
+  ProcessGroup& group = process_group();
+  const BatchShard shard = batch_shard(group, o.schedule.batch_size, "phases");
+  const int B = shard.size;
+  if (db.num_frames < shard.global) fail("phases: {} frames, fewer than one batch of {}", db.num_frames, shard.global);
+  if (group.is_root()) std::filesystem::create_directories(work_dir);
   torch::set_num_threads(std::max(1, o.threads));
   std::vector<float> mean, std_dev;
   std::vector<float> vel = joint_velocities(db, mean, std_dev);
@@ -96,7 +101,7 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   Pae pae(po);
 
   // Epoch e visits the frames in a shuffle seeded by (seed, 1000 + e).
-  EpochOrder order(db.num_frames, B, o.seed, 1000);
+  EpochOrder order(db.num_frames, shard.global, o.seed, 1000);
   const int64_t per_epoch = order.batches_per_epoch();
   TrainLoopSpec spec;
   spec.name = "pae";
@@ -111,7 +116,7 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   spec.signature = o.signature() + fmt::format(" frames={} data={:08x}", db.num_frames,
                                                crc32(vel.data(), vel.size() * sizeof(float)));
   spec.step = [&](Random&, int64_t step) {
-    const Tensor frames = torch::from_blob(const_cast<int64_t*>(order.batch(step)), {B}, torch::kInt64);
+    const Tensor frames = torch::from_blob(const_cast<int64_t*>(order.batch(step)) + shard.begin, {B}, torch::kInt64);
     const Tensor x = batch_of(frames);
     const PaeOutput out = pae->forward(x);
     return torch::stack({(out.reconstruction - x).square().mean()});

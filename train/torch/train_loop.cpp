@@ -1,5 +1,6 @@
 #include "train/torch/train_loop.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include "motion/error.h"
 #include "motion/file_io.h"
 #include "motion/progress.h"
+#include "train/torch/distributed.h"
 #include "train/torch/flat_parameters.h"
 
 namespace trajaug {
@@ -68,14 +70,18 @@ TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, 
   const std::string csv_path = out_dir + "/" + name + "_loss.csv";
   const int64_t total = spec.iterations;
   if (total < 1 || spec.log_every < 1 || spec.checkpoint_every < 1) fail("{}: iterations, log and checkpoint intervals must be positive", label);
-  FlatParameters flat(spec.parameters);
+  // Data parallel (train/torch/distributed.h): the step's loss terms ride
+  // behind the gradients in one all-reduce; only rank 0 touches the files.
+  ProcessGroup& group = process_group();
+  const size_t nt = spec.terms.size();
+  FlatParameters flat(spec.parameters, group.distributed() ? nt : 0);
   FusedOptimizer opt(spec.optimizer, flat.size());
   Random rng(spec.seed);
   std::vector<std::string> columns = {"step", "lr", "loss"};
   columns.insert(columns.end(), spec.terms.begin(), spec.terms.end());
   std::vector<float> log;
   int64_t step = 0;
-  if (resume && std::filesystem::exists(ckpt_path)) {
+  if (group.is_root() && resume && std::filesystem::exists(ckpt_path)) {
     const Checkpoint c = load_checkpoint(ckpt_path);
     if (c.network != name) fail("{}: a checkpoint of '{}', expected '{}'", ckpt_path, c.network, name);
     if (c.signature != spec.signature) {
@@ -96,8 +102,31 @@ TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, 
     if (step > total) fail("{}: already at step {}, past the {} iterations asked for", ckpt_path, step, total);
     spdlog::info("{}: resuming from {} at step {}", label, ckpt_path, step);
   }
+  if (group.distributed()) {
+    // Every rank starts from rank 0's weights, optimizer state, step and batch
+    // RNG (a checkpoint holds no rank state, so any world size may resume it).
+    const std::string what = label + ": start: broadcast of rank 0's state";
+    int64_t start[2] = {step, static_cast<int64_t>(step > 0 || !log.empty())};
+    group.broadcast(start, sizeof start, what);
+    step = start[0];
+    if (start[1] != 0) {
+      std::string rng_state = rng.state();
+      OptimizerState st = opt.state();
+      group.broadcast(rng_state, what);
+      group.broadcast(&st.step, sizeof st.step, what);
+      group.broadcast(st.m, what);
+      group.broadcast(st.v, what);
+      group.broadcast(st.vmax, what);
+      if (!group.is_root()) {
+        if (!rng.set_state(rng_state)) fail("{}: corrupt RNG state from rank 0", what);
+        opt.set_state(std::move(st));
+      }
+    }
+    group.broadcast(flat.values(), flat.size() * sizeof(float), what);
+  }
   const int64_t first_step = step;
   auto save = [&] {
+    if (!group.is_root()) return;
     Checkpoint c;
     c.network = name;
     c.signature = spec.signature;
@@ -113,28 +142,21 @@ TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, 
     const std::string csv = csv_text(columns, log);
     write_file_atomic(csv_path, csv.data(), csv.size());
   };
-  const size_t nt = spec.terms.size();
   std::vector<double> sums(nt, 0.0);
+  std::vector<float> term_values(nt);
   int64_t in_row = 0;
   Progress progress(label, total, "it");
   progress.set_done(step);
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
-  double t_forward = 0.0, t_backward = 0.0, t_update = 0.0;
+  double t_forward = 0.0, t_backward = 0.0, t_update = 0.0, t_allreduce = 0.0;
+  const float inv_world = 1.0f / static_cast<float>(group.world_size());
   auto seconds_since = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
   while (step < total) {
     auto tick = Clock::now();  // the gradient is zero here: the update consumes it
     const Tensor terms = spec.step(rng, step);
-    const Tensor values = terms.detach().contiguous();
-    const float* v = values.data_ptr<float>();
-    for (size_t t = 0; t < nt; ++t) {
-      if (!std::isfinite(v[t])) {
-        fail("{}: step {}: loss term '{}' is {}; training stopped. The last good checkpoint is {} (step {})", label,
-             step + 1, spec.terms[t], v[t], std::filesystem::exists(ckpt_path) ? ckpt_path : std::string("(none yet)"),
-             std::filesystem::exists(ckpt_path) ? load_checkpoint(ckpt_path).step : 0);
-      }
-      sums[t] += v[t];
-    }
+    const Tensor local = terms.detach().contiguous();
+    std::copy_n(local.data_ptr<float>(), nt, term_values.data());
     t_forward += seconds_since(tick);
     tick = Clock::now();
     if (spec.backward) {
@@ -143,6 +165,27 @@ TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, 
       terms.sum().backward();
     }
     t_backward += seconds_since(tick);
+    // Each rank's terms and gradient are means over its equal shard of the
+    // global batch: their average over the ranks is the global batch's.
+    const float* v = term_values.data();
+    if (group.distributed()) {
+      tick = Clock::now();
+      std::copy_n(v, nt, flat.extra());
+      const size_t n = flat.size() + nt;
+      group.allreduce_sum(flat.grads(), n, fmt::format("{}: step {}: gradient all-reduce", label, step + 1));
+      float* g = flat.grads();
+      for (size_t i = 0; i < n; ++i) g[i] *= inv_world;
+      v = flat.extra();
+      t_allreduce += seconds_since(tick);
+    }
+    for (size_t t = 0; t < nt; ++t) {
+      if (!std::isfinite(v[t])) {
+        fail("{}: step {}: loss term '{}' is {}; training stopped. The last good checkpoint is {} (step {})", label,
+             step + 1, spec.terms[t], v[t], std::filesystem::exists(ckpt_path) ? ckpt_path : std::string("(none yet)"),
+             std::filesystem::exists(ckpt_path) ? load_checkpoint(ckpt_path).step : 0);
+      }
+      sums[t] += v[t];
+    }
     tick = Clock::now();
     const float lr = spec.learning_rate(step);
     opt.step(flat.values(), flat.grads(), lr);
@@ -178,6 +221,7 @@ TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, 
     r.ms_forward = t_forward * per;
     r.ms_backward = t_backward * per;
     r.ms_update = t_update * per;
+    r.ms_allreduce = t_allreduce * per;
   }
   const size_t nc = columns.size();
   if (log.size() >= nc) {

@@ -47,6 +47,7 @@ struct TrainLoopResult {
   double first_loss = 0.0, final_loss = 0.0;  // first and last loss-log rows
   double seconds = 0.0, ms_per_iteration = 0.0;
   double ms_forward = 0.0, ms_backward = 0.0, ms_update = 0.0;
+  double ms_allreduce = 0.0;  // data parallel: the gradient all-reduce (0 in one process)
 };
 
 // Epoch-based batches that a resume continues exactly: epoch e visits the
@@ -75,7 +76,11 @@ class EpochOrder {
 void use_train_schedule(TrainLoopSpec& spec, const TrainSchedule& schedule, int64_t batches_per_epoch);
 
 // Trains in `out_dir`; with `resume`, continues from OUT/NAME.ckpt when it
-// exists. Throws Error on a non-finite loss (naming the step and term) and on
+// exists. Data parallel under process_group() (train/torch/distributed.h):
+// `step` computes the means over this rank's shard of the global batch; the
+// loop starts every rank from rank 0's state, averages the gradient and the
+// terms over the ranks before the update, and only rank 0 reads and writes
+// OUT/NAME.ckpt and the loss log. Throws Error on a non-finite loss (naming the step and term) and on
 // a checkpoint of other settings.
 TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, bool resume);
 
