@@ -289,16 +289,21 @@
       requestAnimationFrame(tick);
     }
 
+    const dispose = views => views.forEach(v => v.scene.traverse(o => { if (o.geometry) o.geometry.dispose(); if (o.material) o.material.dispose(); }));
+    let showing = 0;  // the latest show(): an earlier one still decoding gives way
     async function show(group) {
-      for (const v of player.views) v.scene.traverse(o => { if (o.geometry) o.geometry.dispose(); if (o.material) o.material.dispose(); });
+      const token = ++showing;
+      dispose(player.views);
       player.views = [];
       grid.textContent = '';
       const clips = headers.filter(h => h.group === group);
+      const views = [];  // shown together once all are decoded: a frame drawn meanwhile would find them half made
       const columns = options.columns > 0 ? options.columns : Math.min(4, clips.length);
       grid.style.gridTemplateColumns = `repeat(${columns}, 1fr)`;
       stage.style.height = `${Math.ceil(clips.length / columns) * (columns > 2 ? 300 : 420) + 8}px`;
       for (const c of clips) {
         try { if (!c.positions) await decodePayload(c); } catch (e) { showError(root, `${c.label}: refused: ${e.message}`); continue; }
+        if (token !== showing) { dispose(views); return; }
         const cell = el('div', {className: 'cell', title: c.source}, grid);
         const r = Number.isFinite(c.r) ? `${fmt(c.r, 3)} s` : '\u2013';
         el('div', {className: 'label', innerHTML: `<b></b><br>FS ${fmt(c.fs, 4)} m/frame@30Hz \u00b7 R ${r}` +
@@ -307,8 +312,9 @@
         cell.querySelector('.follow').textContent = c.follow ? (c.follow === 'follows' ? 'follows the stick' : c.follow) : '';
         if (c.follow && c.follow !== 'follows') cell.querySelector('.follow').className = 'follow no';
         el('div', {className: 'status'}, cell);
-        player.views.push(new View(c, cell));
+        views.push(new View(c, cell));
       }
+      player.views = views;
       fps = player.views.length ? player.views[0].clip.fps : 60;
       frames = Math.max(1, ...player.views.map(v => Math.round(v.clip.frames * fps / v.clip.fps)));
       scrub.max = frames - 1;

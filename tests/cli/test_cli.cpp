@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -503,6 +504,19 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
       }
     }
     EXPECT_EQ(clips, 27) << "report.html lists " << clips << " of the 27 clips";
+    // In a real browser: every test set plays its 9 clips (tests/report/report_check.mjs),
+    // where Chromium and the npm modules are installed (scripts/setup.sh); the
+    // player's own browser test (ctest report_browser) says when they are not.
+    const std::string src = TRAJAUG_SOURCE_DIR, modules = src + "/third_party/node/node_modules";
+    if (std::filesystem::exists("/usr/bin/chromium") && std::filesystem::exists(modules + "/puppeteer-core") &&
+        std::system("command -v node > /dev/null 2>&1") == 0) {
+      const trajaug_test::CliRun b = trajaug_test::run_shell("node " + src + "/tests/report/report_check.mjs " + dir +
+                                                             "/out/report.html 9 " + dir + " /usr/bin/chromium " + modules);
+      EXPECT_EQ(b.code, 0) << b.output;
+      EXPECT_NE(b.output.find("all checks passed"), std::string::npos) << b.output;
+    } else {
+      std::cout << "report.html not opened in a browser: no /usr/bin/chromium, node or " << modules << "\n";
+    }
   }
   // One job: the same bytes in every file (the table's wall time aside:
   // table1.md and report.html show it, and report.html the folder's name).

@@ -7,49 +7,14 @@
 // Usage: node browser_test.mjs WORK CHROMIUM NODE_MODULES
 import fs from 'node:fs';
 import path from 'node:path';
-import {pathToFileURL} from 'node:url';
+import {checker, launchBrowser, openPlayer} from './browser_common.mjs';
 
 const [work, chromium, modules] = process.argv.slice(2);
-const {default: puppeteer} = await import(pathToFileURL(path.join(modules, 'puppeteer-core/lib/esm/puppeteer/puppeteer-core.js')).href);
-let failures = 0;
-function check(ok, what) {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures++;
-}
-
-// In the page: bone-coloured pixels of the canvas (light grey, as the bones
-// and joints are drawn; the grid, path, arrow and backgrounds are not).
-function bonePixels() {
-  const c = document.querySelector('.stage canvas');
-  const ctx = Object.assign(document.createElement('canvas'), {width: c.width, height: c.height}).getContext('2d');
-  ctx.drawImage(c, 0, 0);
-  const d = ctx.getImageData(0, 0, c.width, c.height).data;
-  const mask = new Uint8Array(c.width * c.height);
-  let count = 0;
-  for (let i = 0; i < mask.length; i++) {
-    const r = d[i * 4], g = d[i * 4 + 1], b = d[i * 4 + 2];
-    if (r > 170 && g > 170 && b > 170 && Math.abs(r - b) < 30) { mask[i] = 1; count++; }
-  }
-  return {count, mask};
-}
-
-async function open(browser, url) {
-  const page = await browser.newPage();
-  await page.setViewport({width: 1200, height: 900});
-  const errors = [];
-  page.on('console', m => { if (m.type() === 'error') errors.push(m.text()); });
-  page.on('pageerror', e => errors.push(e.message));
-  page.on('requestfailed', r => errors.push(`request failed: ${r.url()}`));
-  await page.goto(url);
-  await page.waitForFunction(() => window.trajaugPlayer && (trajaugPlayer.ready || trajaugPlayer.errors.length), {timeout: 20000});
-  await page.waitForFunction(() => trajaugPlayer.ready, {timeout: 20000});
-  return {page, errors};
-}
-
-const browser = await puppeteer.launch({executablePath: chromium, headless: true,
-  args: ['--no-sandbox', '--enable-unsafe-swiftshader', '--use-angle=swiftshader']});
+const c = checker();
+const check = c.check;
+const browser = await launchBrowser(chromium, modules);
 try {
-  const {page, errors} = await open(browser, pathToFileURL(path.join(work, 'page/index.html')).href);
+  const {page, errors} = await openPlayer(browser, path.join(work, 'page/index.html'));
   check(errors.length === 0, `no console errors (${errors.join(' | ')})`);
   const views = await page.evaluate(() => trajaugPlayer.views.length);
   check(views === 2, `two clips side by side (${views})`);
@@ -57,7 +22,6 @@ try {
 
   const frames = await page.evaluate(() => Number(document.getElementById('trajaug-scrub').max) + 1);
   const target = Math.min(250, frames - 1);
-  await page.addScriptTag({content: `window.bonePixels = ${bonePixels.toString()};`});
   const result = await page.evaluate(async target => {
     const bones = window.bonePixels;
     trajaugPlayer.setFrame(0);
@@ -96,7 +60,7 @@ try {
   const text = fs.readFileSync(clip, 'utf8');
   const at = text.indexOf('push("') + 400;
   fs.writeFileSync(clip, text.slice(0, at) + (text[at] === 'A' ? 'B' : 'A') + text.slice(at + 1));
-  const corrupt = await open(browser, pathToFileURL(path.join(bad, 'index.html')).href);
+  const corrupt = await openPlayer(browser, path.join(bad, 'index.html'));
   const shown = await corrupt.page.evaluate(() => [...document.querySelectorAll('.trajaug-error')].map(e => e.textContent).join(' | '));
   check(/clips\/00\.clip\.js refused: CRC-32 mismatch/.test(shown), `the corrupted clip is refused visibly ('${shown}')`);
   check(await corrupt.page.evaluate(() => trajaugPlayer.views.length) === 1, 'the intact clip still plays');
@@ -104,5 +68,5 @@ try {
 } finally {
   await browser.close();
 }
-console.log(failures ? `${failures} check(s) failed` : 'all checks passed');
-process.exit(failures ? 1 : 0);
+console.log(c.failures ? `${c.failures} check(s) failed` : 'all checks passed');
+process.exit(c.failures ? 1 : 0);
