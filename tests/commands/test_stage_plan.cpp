@@ -2,6 +2,7 @@
 // quoting of its commands and the Slurm submit script.
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -106,7 +107,7 @@ TEST(StagePlan, RefusesABadPlan) {
 // its `after` stages; the stage scripts run the plan's commands. The script
 // is valid bash (bash -n).
 TEST(StagePlan, SlurmSubmitScript) {
-  const std::string dir = (fs::temp_directory_path() / "trajaug_stage_plan_slurm").string();
+  const std::string dir = (fs::temp_directory_path() / ("trajaug_stage_plan_slurm_" + std::to_string(::getpid()))).string();
   fs::remove_all(dir);
   SlurmOptions so;
   so.mem_mb = 2000;

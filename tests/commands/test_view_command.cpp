@@ -2,6 +2,7 @@
 // writes for a .tadb range and a clip file, and how it refuses bad arguments.
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -23,7 +24,11 @@ namespace fs = std::filesystem;
 
 struct ViewFixture : ::testing::Test {
   void SetUp() override {
-    dir = (fs::temp_directory_path() / "trajaug_view_command").string();
+    // One folder per test and process: ctest runs this file's tests side by side.
+    dir = (fs::temp_directory_path() / ("trajaug_view_command_" +
+                                        std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+                                        "_" + std::to_string(::getpid())))
+              .string();
     fs::remove_all(dir);
     fs::create_directories(dir);
     db = dir + "/db.tadb";
@@ -32,7 +37,10 @@ struct ViewFixture : ::testing::Test {
     write_file_atomic(three, "exports.REVISION = '170';\n", 26);
     setenv("TRAJAUG_THREE_JS", three.c_str(), 1);
   }
-  void TearDown() override { unsetenv("TRAJAUG_THREE_JS"); }
+  void TearDown() override {
+    unsetenv("TRAJAUG_THREE_JS");
+    fs::remove_all(dir);
+  }
   std::string view_error(const std::vector<std::string>& files) {
     return error_of([&] { run_view(ViewArgs{files, dir + "/out", "", ""}, Config{}); });
   }

@@ -2,6 +2,7 @@
 // checks a reader makes, and the skating flags against eval/foot_skating.
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
@@ -185,7 +186,7 @@ TEST(PlayerClip, ValidateNamesTheFault) {
 }
 
 TEST(PlayerClip, FileRoundTrip) {
-  const std::string path = ::testing::TempDir() + "/trajaug_player_clip_test.clip.js";
+  const std::string path = ::testing::TempDir() + "/trajaug_player_clip_test_" + std::to_string(::getpid()) + ".clip.js";
   write_player_clip_file(path, small_clip());
   EXPECT_EQ(read_player_clip_file(path).frames, 40);
   EXPECT_TRUE(has(error_of([&] { read_player_clip_file(path + ".missing"); }), ".missing"));
