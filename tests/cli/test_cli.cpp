@@ -76,6 +76,31 @@ std::string read_all(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
+// Two reproduce folders hold the same bytes in every file of `a` (the logs
+// aside; table1.md and report.html show the wall time, report.html the
+// folder's name; table1.json is compared without its wall_s). Returns how
+// many files were compared.
+int expect_same_outputs(const std::string& a, const std::string& b, const std::string& what) {
+  int compared = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(a)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = std::filesystem::relative(e.path(), a).string();
+    if (rel.rfind("logs/", 0) == 0 || rel == "table1.md" || rel == "table1.json" || rel == "report.html") continue;
+    if (!std::filesystem::exists(b + "/" + rel)) {
+      ADD_FAILURE() << rel << " is missing " << what;
+      continue;
+    }
+    EXPECT_EQ(read_all(e.path().string()), read_all(b + "/" + rel)) << rel << " differs " << what;
+    ++compared;
+  }
+  auto without_wall = [](std::string text) {
+    const size_t at = text.find("\"wall_s\": ");
+    return at == std::string::npos ? text : text.erase(at, text.find(',', at) - at);
+  };
+  EXPECT_EQ(without_wall(read_all(a + "/table1.json")), without_wall(read_all(b + "/table1.json"))) << what;
+  return compared;
+}
+
 // The procedural capture, imported mirrored: the end-to-end command line.
 TEST(CliPipeline, SynthImportInfoShowsTheForwardBias) {
   const std::string dir = temp_dir("pipeline");
@@ -523,21 +548,7 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
   const CliRun one = run("--config " + cfg + " --log-level warn reproduce --out " + dir + "/one --no-figures --jobs 1");
   ASSERT_EQ(one.code, 0) << one.output;
   {
-    int compared = 0;
-    for (const auto& e : std::filesystem::recursive_directory_iterator(dir + "/out")) {
-      if (!e.is_regular_file()) continue;
-      const std::string rel = std::filesystem::relative(e.path(), dir + "/out").string();
-      if (rel.rfind("logs/", 0) == 0 || rel == "table1.md" || rel == "table1.json" || rel == "report.html") continue;
-      ASSERT_TRUE(std::filesystem::exists(dir + "/one/" + rel)) << rel;
-      EXPECT_EQ(read_all(e.path().string()), read_all(dir + "/one/" + rel)) << rel << " differs between --jobs 2 and 1";
-      ++compared;
-    }
-    EXPECT_GT(compared, 150);
-    auto without_wall = [](std::string json) {
-      const size_t at = json.find("\"wall_s\": ");
-      return json.erase(at, json.find(',', at) - at);
-    };
-    EXPECT_EQ(without_wall(read_all(dir + "/out/table1.json")), without_wall(read_all(dir + "/one/table1.json")));
+    EXPECT_GT(expect_same_outputs(dir + "/out", dir + "/one", "between --jobs 2 and 1"), 150);
     std::filesystem::remove_all(dir + "/one");
   }
   // Every cell of the CSV has a finite foot skating and responsiveness mean.
@@ -954,22 +965,7 @@ TEST(CliPipeline, ReproduceStageByStageEqualsTheSingleRun) {
 
   single.join();
   ASSERT_EQ(one.code, 0) << one.output;
-  int compared = 0;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(dir + "/one")) {
-    if (!e.is_regular_file()) continue;
-    const std::string rel = std::filesystem::relative(e.path(), dir + "/one").string();
-    // table1.md and report.html show the wall time (and report.html the folder's name).
-    if (rel.rfind("logs/", 0) == 0 || rel == "table1.md" || rel == "table1.json" || rel == "report.html") continue;
-    ASSERT_TRUE(std::filesystem::exists(dir + "/st/" + rel)) << rel;
-    EXPECT_EQ(read_all(e.path().string()), read_all(dir + "/st/" + rel)) << rel << " differs from the single run";
-    ++compared;
-  }
-  EXPECT_GT(compared, 60);
-  auto without_wall = [](std::string text) {
-    const size_t at = text.find("\"wall_s\": ");
-    return at == std::string::npos ? text : text.erase(at, text.find(',', at) - at);
-  };
-  EXPECT_EQ(without_wall(read_all(dir + "/st/table1.json")), without_wall(read_all(dir + "/one/table1.json")));
+  EXPECT_GT(expect_same_outputs(dir + "/one", dir + "/st", "from the single run"), 60);
   std::filesystem::remove_all(dir);
 #endif
 }
