@@ -79,8 +79,8 @@ std::string read_all(const std::string& path) {
 // Two reproduce folders hold the same bytes in every file of `a` (the logs
 // aside; table1.md and report.html show the wall time, report.html the
 // folder's name; table1.json is compared without its wall_s). Returns how
-// many files were compared.
-int expect_same_outputs(const std::string& a, const std::string& b, const std::string& what) {
+// many files were compared. (Its callers need LibTorch: unused without it.)
+[[maybe_unused]] int expect_same_outputs(const std::string& a, const std::string& b, const std::string& what) {
   int compared = 0;
   for (const auto& e : std::filesystem::recursive_directory_iterator(a)) {
     if (!e.is_regular_file()) continue;
