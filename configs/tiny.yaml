@@ -1,4 +1,6 @@
-# tiny: the whole chain in seconds, for tests and CI.
+# tiny: the whole chain in about a minute of CPU, for tests and CI (every
+# stage kind; the tests that run it twice, the stage-by-stage and the Slurm
+# chain among them, use it as it is).
 synth:
   seed: 1
   minutes: 1.0
@@ -14,15 +16,15 @@ augment:
   size_multiplier: 1.0
   segment_frames: 1800
 lmm:
-  # The reference nets' shapes, a few hundred iterations: the mechanics in CI.
+  # The reference nets' shapes, a hundred iterations: the mechanics in CI.
   preset: holden
-  iterations: {decompressor: 300, stepper: 300, projector: 300}
+  iterations: {decompressor: 100, stepper: 100, projector: 100}
   log_every: 10
   checkpoint_every: 100
 phases:
   # The same number of epochs for every dataset, one cosine decay over the run.
-  epochs: 0.7
-  restart_epochs: 0.7
+  epochs: 0.1
+  restart_epochs: 0.1
   learning_rate: 0.001
   log_every: 20
 mann:
@@ -41,6 +43,6 @@ reproduce:
   recorded_walk: ../data/holden-lmm/simulation_walk.bin
   recorded_run: ../data/holden-lmm/simulation_run.bin
   manual_mirror: false
-  coverage_samples: 2000
+  coverage_samples: 500
   # The learning curve's mechanics: every net also after half its budget.
   budget_fractions: [0.5, 1.0]

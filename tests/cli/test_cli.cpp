@@ -509,7 +509,7 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
     const std::string json = read_all(dir + "/out/table1.json");
     EXPECT_NE(json.find("\"budget_fractions\": [0.5, 1]"), std::string::npos);
     EXPECT_NE(json.find("\"budget\": 0.5, \"runs\": 1"), std::string::npos);  // a curve point
-    EXPECT_NE(json.find("\"network\": \"stepper\", \"seed\": 1, \"budget\": 0.5, \"iterations\": 150"),
+    EXPECT_NE(json.find("\"network\": \"stepper\", \"seed\": 1, \"budget\": 0.5, \"iterations\": 50"),
               std::string::npos);
     EXPECT_NE(json.find("\"network\": \"mann\", \"seed\": 1, \"budget\": 1, \"iterations\": "), std::string::npos);
     EXPECT_NE(read_all(dir + "/out/table1.md").find("## Learning curves"), std::string::npos);
@@ -860,10 +860,9 @@ TEST(Scripts, PlotScriptsRunDebiansPython) {
 
 namespace {
 
-// Stages as units of work (issue 16; commands/reproduce.h): the chain of
-// tests/data/stages_mini.yaml (every stage kind of the tiny chain, smaller
-// budgets) run stage by stage from `reproduce --plan`, against one
-// `reproduce`. In turn:
+// Stages as units of work (issue 16; commands/reproduce.h): the tiny chain
+// run stage by stage from `reproduce --plan`, against one `reproduce`. In
+// turn:
 //  - the plan parses and lists every stage with its after, outputs, budget and
 //    command, in an order where every stage comes after what it reads, ending
 //    with `table` after all others;
@@ -879,7 +878,7 @@ TEST(CliPipeline, ReproduceStageByStageEqualsTheSingleRun) {
   GTEST_SKIP() << "reproduce needs LibTorch";
 #else
   const std::string dir = temp_dir("stages");
-  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/tests/data/stages_mini.yaml";
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
   const CliRun plan_run = run("--threads 1 --log-level warn --config " + cfg + " reproduce --out " + dir +
                               "/st --no-figures --plan");
   ASSERT_EQ(plan_run.code, 0) << plan_run.output;
@@ -979,7 +978,7 @@ TEST(CliPipeline, ReproduceSlurmWritesTheSubmitScript) {
   GTEST_SKIP() << "reproduce needs LibTorch";
 #else
   const std::string dir = temp_dir("slurm_script");
-  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/tests/data/stages_mini.yaml";
+  const std::string cfg = std::string(TRAJAUG_SOURCE_DIR) + "/configs/tiny.yaml";
   const CliRun r = run("--threads 2 --config " + cfg + " reproduce --out " + dir + "/out --slurm " + dir +
                        "/slurm --slurm-mem 300 --slurm-time 15 --slurm-sbatch --qos=short");
   ASSERT_EQ(r.code, 0) << r.output;

@@ -4,7 +4,7 @@
 # munge (munged with its own key and socket, slurmctld and slurmd on
 # localhost with a generated slurm.conf: own ports, state and spool in a
 # temporary folder, the node's CPUs and memory from `slurmd -C`), runs the
-# chain of tests/data/stages_mini.yaml once locally (`reproduce`), submits the
+# tiny chain (configs/tiny.yaml) once locally (`reproduce`), submits the
 # same chain with the submit script of `reproduce --slurm` (one sbatch job
 # per stage, --dependency=afterok), waits for the queue to drain, and checks
 # that every job completed and that every output equals the local run's
@@ -21,7 +21,7 @@ set -u
 
 BIN=${1:?usage: run_slurm_test.sh TRAJAUG_BINARY SOURCE_DIR}
 SRC=${2:?usage: run_slurm_test.sh TRAJAUG_BINARY SOURCE_DIR}
-CFG="$SRC/tests/data/stages_mini.yaml"
+CFG="$SRC/configs/tiny.yaml"
 WAIT_S=${TRAJAUG_SLURM_WAIT_S:-420}
 T=""
 DAEMONS=()  # pids, in start order
