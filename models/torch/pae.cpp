@@ -21,14 +21,18 @@ PaeImpl::PaeImpl(const PaeOptions& o) : options_(o) {
   options_.intermediate = mid;
   // Edges replicate the border sample (zero padding would give a still
   // window's curve a spurious shape, and a standing pose an amplitude).
-  auto conv = [T](int in, int out) {
+  // conv1 and deconv1 have no bias: centre() removes any constant over time,
+  // so a bias there has a true gradient of exactly 0, and Adam would turn the
+  // rounding noise of that 0 into steps of +-lr (a random walk of dead
+  // weights, different for every summation order: docs/DISTRIBUTED.md).
+  auto conv = [T](int in, int out, bool bias) {
     return torch::nn::Conv1d(
-        torch::nn::Conv1dOptions(in, out, T).stride(1).padding((T - 1) / 2).padding_mode(torch::kReplicate).bias(true));
+        torch::nn::Conv1dOptions(in, out, T).stride(1).padding((T - 1) / 2).padding_mode(torch::kReplicate).bias(bias));
   };
-  conv1 = register_module("conv1", conv(D, mid));
-  conv2 = register_module("conv2", conv(mid, C));
-  deconv1 = register_module("deconv1", conv(C, mid));
-  deconv2 = register_module("deconv2", conv(mid, D));
+  conv1 = register_module("conv1", conv(D, mid, false));
+  conv2 = register_module("conv2", conv(mid, C, true));
+  deconv1 = register_module("deconv1", conv(C, mid, false));
+  deconv2 = register_module("deconv2", conv(mid, D, true));
   for (int c = 0; c < C; ++c) phase_maps->push_back(torch::nn::Linear(T, 2));
   register_module("phase_maps", phase_maps);
   norm_scale = register_parameter("norm_scale", torch::ones({1, 1, T}));

@@ -1,8 +1,8 @@
 // Data-parallel training through the built binary (docs/DISTRIBUTED.md,
 // "Data-parallel training"): `trajaug launch` runs N ranks on loopback; two
 // ranks with the config's global batch give the weights of one rank (LMM's
-// three networks, MANN; the PAE's but for a few weights with a ~0 gradient)
-// within 1e-5 after 20 steps; a resume may change the world size; a rank killed mid-run makes the other exit with an
+// three networks, MANN, the PAE) within 1e-5 after 20 steps; a resume may
+// change the world size; a rank killed mid-run makes the other exit with an
 // error naming its rank and step, and leaves a loadable checkpoint; only rank
 // 0 writes (rank 1 gets another --out and must leave it untouched).
 
@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -46,10 +47,8 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-// The weights of two checkpoints agree within `tol` (and their steps exactly).
-// With `outliers` > 0, that fraction of the weights may lie between 1e-5
-// and `tol`, the rest within 1e-5.
-void expect_same_weights(const std::string& a, const std::string& b, float tol = 1e-5f, double outliers = 0.0) {
+// The weights of two checkpoints agree within 1e-5 (and their steps exactly).
+void expect_same_weights(const std::string& a, const std::string& b) {
   SCOPED_TRACE(a + " vs " + b);
   ASSERT_TRUE(fs::exists(a));
   ASSERT_TRUE(fs::exists(b));
@@ -64,9 +63,9 @@ void expect_same_weights(const std::string& a, const std::string& b, float tol =
     worst = std::max(worst, e);
     beyond += e > 1e-5f ? 1 : 0;
   }
-  EXPECT_LE(worst, tol);
-  EXPECT_LE(static_cast<double>(beyond), outliers * static_cast<double>(x.parameters.size()))
-      << beyond << " of " << x.parameters.size() << " weights differ by more than 1e-5";
+  std::cout << a << " vs " << b << ": largest weight difference " << worst << "\n";
+  EXPECT_EQ(beyond, 0u) << beyond << " of " << x.parameters.size() << " weights differ by more than 1e-5, the largest by "
+                        << worst;
   // The loss logs (the terms averaged over the ranks) agree too.
   ASSERT_EQ(x.log.size(), y.log.size());
   for (size_t i = 0; i < x.log.size(); ++i) EXPECT_NEAR(x.log[i], y.log[i], 1e-4f * (1.0f + std::abs(x.log[i]))) << i;
@@ -153,12 +152,10 @@ TEST_F(DataParallel, PaeAndMannTwoRanksEqualOne) {
   ASSERT_EQ(sh(bin() + " " + c(20) + "phases --db " + d + "/src.tadb --out " + d + "/ph1.tadb").code, 0);
   const ShRun p2 = ranks(2, 3, c(20) + "phases --db " + d + "/src.tadb --out " + d + "/ph2.tadb");
   ASSERT_EQ(p2.code, 0) << p2.output;
-  // The PAE's weights. A handful of them (those fed by a channel that is ~0
-  // everywhere) have a true gradient of ~0: Adam turns its rounding noise into
-  // steps of +-lr, which no other summation order repeats (measured: 16 of
-  // 191k beyond 1e-5, the largest 2.2e-5, at lr 1e-4; docs/DISTRIBUTED.md).
-  // So: all within 1e-4, and all but 1 in 10^4 within 1e-5.
-  expect_same_weights(d + "/ph1.tadb.pae/pae.ckpt", d + "/ph2.tadb.pae/pae.ckpt", 1e-4f, 1e-4);
+  // The PAE's weights, all within 1e-5 (before round 6 the biases of conv1
+  // and deconv1, whose true gradient is 0 under the centring, random-walked
+  // by +-lr steps: 16 weights up to 2.2e-5 apart; docs/DISTRIBUTED.md).
+  expect_same_weights(d + "/ph1.tadb.pae/pae.ckpt", d + "/ph2.tadb.pae/pae.ckpt");
   EXPECT_TRUE(fs::exists(d + "/ph2.tadb"));
   EXPECT_FALSE(fs::exists(d + "/ph2.tadb_rank1")) << "rank 1 wrote the database";
   EXPECT_FALSE(fs::exists(d + "/ph2.tadb_rank1.pae")) << "rank 1 wrote a checkpoint";

@@ -8,6 +8,7 @@
 #include "motion/error.h"
 #include "motion/progress.h"
 #include "motion/synth/synth_capture.h"
+#include "models/torch/pae.h"
 #include "motion/tadb_io.h"
 #include "train/phase_trainer.h"
 #include "tests/fixtures.h"
@@ -195,6 +196,26 @@ TEST(Phases, ResumeGivesTheSameBytes) {
   EXPECT_TRUE(a.phases.amplitude == b.phases.amplitude);
   std::filesystem::remove_all(da);
   std::filesystem::remove_all(db);
+}
+
+// Every weight of the autoencoder moves its loss: no parameter whose true
+// gradient is 0 (a bias before the centring over time was one; Adam turns
+// the rounding noise of such a gradient into steps of +-lr, so the weight
+// random-walks, differently for every summation order: 2 ranks, another BLAS).
+TEST(Phases, EveryAutoencoderWeightHasAGradient) {
+  torch::manual_seed(3);
+  PaeOptions o;
+  o.input_channels = 12;
+  Pae pae(o);
+  const torch::Tensor x = torch::randn({16, o.input_channels, o.window});
+  const PaeOutput out = pae->forward(x);
+  torch::mse_loss(out.reconstruction, x).backward();
+  float largest = 0.0f;
+  for (const auto& p : pae->named_parameters()) largest = std::max(largest, p.value().grad().abs().max().item<float>());
+  ASSERT_GT(largest, 0.0f);
+  for (const auto& p : pae->named_parameters()) {
+    EXPECT_GT(p.value().grad().abs().max().item<float>(), 1e-4f * largest) << p.key() << ": a gradient of about 0";
+  }
 }
 
 }  // namespace
