@@ -582,6 +582,18 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
       EXPECT_GT(std::filesystem::file_size(dir + "/out/figures/" + f), 10000u) << f;
     }
   }
+  // scripts/turn_time.py (time until the direction of travel has turned)
+  // reads the folder's paths and turns: a line per controller x dataset.
+  if (std::filesystem::exists("/usr/bin/python3")) {
+    const trajaug_test::CliRun t = trajaug_test::run_shell("/usr/bin/python3 " + std::string(TRAJAUG_SOURCE_DIR) +
+                                                           "/scripts/turn_time.py " + dir + "/out walk strafe");
+    EXPECT_EQ(t.code, 0) << t.output;
+    EXPECT_NE(t.output.find("strafe: 14 turns, time until"), std::string::npos) << t.output;
+    for (const char* row : {"  mann original ", "  lmm  trajaug ", "  mm   manual "}) {
+      EXPECT_NE(t.output.find(row), std::string::npos) << row << "\n" << t.output;
+    }
+    EXPECT_EQ(t.output.find("nan"), std::string::npos) << t.output;
+  }
   // Rerun: everything is current.
   const CliRun again = run("--config " + cfg + " reproduce --out " + dir + "/out --no-figures");
   ASSERT_EQ(again.code, 0) << again.output;
