@@ -211,7 +211,7 @@ std::string table1_markdown(const Table1& t) {
                    return text;
                  });
   per_cell_table("\n## Turns not completed (of the set's marked turns; mean over seeds)", [](const CellStats& cs) {
-    return cs.not_completed.n ? fmt::format("{:g} / {}", cs.not_completed.mean, cs.turns) : std::string("—");
+    return cs.not_completed.n ? fmt::format("{:.3g} / {}", cs.not_completed.mean, cs.turns) : std::string("—");
   });
   per_cell_table("\n## Distance travelled (m, mean over seeds, of the simulation's nominal m): a controller that "
                  "barely moves skates little",
@@ -386,9 +386,9 @@ std::string table1_json(const Table1& t) {
 
 void write_table1(const std::string& dir, const Table1& t) {
   const std::string md = table1_markdown(t), csv = table1_csv(t), json = table1_json(t);
-  write_file_atomic(dir + "/table1.md", md.data(), md.size());
-  write_file_atomic(dir + "/table1.csv", csv.data(), csv.size());
-  write_file_atomic(dir + "/table1.json", json.data(), json.size());
+  write_file_atomic(dir + "/table1.md", md);
+  write_file_atomic(dir + "/table1.csv", csv);
+  write_file_atomic(dir + "/table1.json", json);
 }
 
 }  // namespace trajaug
