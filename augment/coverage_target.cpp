@@ -282,7 +282,7 @@ std::string gait_direction_table(const std::vector<std::string>& names,
 void write_gait_direction_csv(const std::string& path, const std::vector<std::string>& names,
                               const std::vector<GaitDirectionHistogram>& hs) {
   const std::string out = gait_direction_csv(names, hs);
-  write_file_atomic(path, out.data(), out.size());
+  write_file_atomic(path, out);
 }
 
 std::string gait_direction_csv(const std::vector<std::string>& names, const std::vector<GaitDirectionHistogram>& hs) {

@@ -43,12 +43,12 @@ void run_eval(const EvalArgs& a, const Config& config) {
   if (!a.json_path.empty()) {
     ensure_parent_dir(a.json_path);
     const std::string j = score_json(score) + "\n";
-    write_file_atomic(a.json_path, j.data(), j.size());
+    write_file_atomic(a.json_path, j);
   }
   if (!a.path_csv.empty()) {
     ensure_parent_dir(a.path_csv);
     const std::string text = root_path_csv(rec);
-    write_file_atomic(a.path_csv, text.data(), text.size());
+    write_file_atomic(a.path_csv, text);
   }
   if (!a.bvh_dir.empty()) {
     const auto paths = export_database_bvh(recording_database(rec, db, a.controller + "_" + set.name), a.bvh_dir);

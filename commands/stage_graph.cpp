@@ -87,7 +87,7 @@ bool run_locked(const StageSpec& s, const std::string& cache_dir, bool* waited) 
   const std::string missing = missing_output(s);
   if (!missing.empty()) fail("stage {} did not write {}", s.name, missing);
   const std::string text = s.key + "\n";
-  write_file_atomic(key_file, text.data(), text.size());
+  write_file_atomic(key_file, text);
   return true;
 }
 

@@ -31,7 +31,6 @@ std::string json_list(const std::vector<std::string>& items) {
   return out + "]";
 }
 
-void write_text(const std::string& path, const std::string& text) { write_file_atomic(path, text.data(), text.size()); }
 
 }  // namespace
 
@@ -116,7 +115,7 @@ void write_slurm_submit(const StagePlan& plan, const std::string& dir_in, const 
     script += "# Thread budget: " + std::to_string(s.threads) + "\n";
     script += s.command() + "\n";
     const std::string script_path = dir + "/stages/" + s.id + ".sh";
-    write_text(script_path, script);
+    write_file_atomic(script_path, script);
     fs::permissions(script_path, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec,
                     fs::perm_options::add);
     std::string deps;
@@ -137,8 +136,8 @@ void write_slurm_submit(const StagePlan& plan, const std::string& dir_in, const 
   sub += "mv \"$DIR/jobs.txt.tmp\" \"$DIR/jobs.txt\"\n";
   sub += fmt::format("echo \"{} jobs; the last ({}) writes {}/table1.md\"\n", plan.stages.size(),
                      plan.stages.empty() ? std::string("none") : plan.stages.back().id, plan.out);
-  write_text(dir + "/plan.json", stage_plan_json(plan));
-  write_text(dir + "/submit.sh", sub);
+  write_file_atomic(dir + "/plan.json", stage_plan_json(plan));
+  write_file_atomic(dir + "/submit.sh", sub);
   fs::permissions(dir + "/submit.sh", fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec,
                   fs::perm_options::add);
 }

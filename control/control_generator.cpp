@@ -331,7 +331,7 @@ void append_controls_csv_rows(std::string& out, const ControlTrajectory& t, int6
 
 void write_controls_csv(const std::string& path, const ControlTrajectory& trajectory) {
   const std::string text = controls_csv(trajectory);
-  write_file_atomic(path, text.data(), text.size());
+  write_file_atomic(path, text);
 }
 
 std::string control_segments_csv(const GeneratedControls& g, int count, double step_m) {
@@ -377,9 +377,9 @@ void write_control_plot_files(const std::string& prefix, const GeneratedControls
   const std::string controls = controls_csv(g.trajectory);
   const std::string segments = control_segments_csv(g, segment_count);
   const std::string path = control_path_csv(g.path);
-  write_file_atomic(prefix + ".csv", controls.data(), controls.size());
-  write_file_atomic(prefix + ".segments.csv", segments.data(), segments.size());
-  write_file_atomic(prefix + ".path.csv", path.data(), path.size());
+  write_file_atomic(prefix + ".csv", controls);
+  write_file_atomic(prefix + ".segments.csv", segments);
+  write_file_atomic(prefix + ".path.csv", path);
 }
 
 }  // namespace trajaug

@@ -444,7 +444,7 @@ void write_control_csv(const std::string& path, const ControlTrajectory& t) {
     fmt::format_to(std::back_inserter(out), "{},{},{},{},{},{}\n", i, c.stick.x(), c.stick.z(), gamepad_gait_name(c),
                    c.facing.x(), c.facing.z());
   }
-  write_file_atomic(path, out.data(), out.size());
+  write_file_atomic(path, out);
 }
 
 }  // namespace trajaug

@@ -168,7 +168,7 @@ void write_coverage_paths_csv(const std::string& path, const CoverageResult& r) 
       fmt::format_to(std::back_inserter(out), "{},{},{},{}\n", s, step, p.x(), p.y());
     }
   }
-  write_file_atomic(path, out.data(), out.size());
+  write_file_atomic(path, out);
 }
 
 void write_coverage_density_csv(const std::string& path, const CoverageResult& r) {
@@ -176,7 +176,7 @@ void write_coverage_density_csv(const std::string& path, const CoverageResult& r
   for (size_t b = 0; b < r.density.size(); ++b) {
     fmt::format_to(std::back_inserter(out), "{},{},{},{}\n", b, b * r.bin_width_deg, r.counts[b], r.density[b]);
   }
-  write_file_atomic(path, out.data(), out.size());
+  write_file_atomic(path, out);
 }
 
 }  // namespace trajaug

@@ -264,7 +264,7 @@ void write_test_turns_csv(const std::string& path, const TestSet& set) {
     out << k << ',' << set.turns[k].start << ',' << set.turns[k].end << ',' << set.turns[k].label << '\n';
   }
   const std::string s = out.str();
-  write_file_atomic(path, s.data(), s.size());
+  write_file_atomic(path, s);
 }
 
 namespace {

@@ -265,7 +265,7 @@ void write_lmm_capture(const LmmCapture& cap, const std::string& dir) {
       csv += fmt::format("{},{},{},{},{}\n", f, take.toe_contact[2 * f], take.toe_contact[2 * f + 1],
                          gait_speed_name(take.gait_speed[f]), gait_direction_name(take.gait_direction[f]));
     }
-    write_file_atomic(staged.path(take.clip.name + ".contacts.csv"), csv.data(), csv.size());
+    write_file_atomic(staged.path(take.clip.name + ".contacts.csv"), csv);
   }
   staged.commit();
 }

@@ -460,7 +460,7 @@ std::string format_bvh(const BvhFile& bvh) {
 
 void write_bvh(const std::string& path, const BvhFile& bvh) {
   const std::string text = format_bvh(bvh);
-  write_file_atomic(path, text.data(), text.size());
+  write_file_atomic(path, text);
 }
 
 Skeleton bvh_skeleton(const BvhFile& bvh, float units_to_m) {

@@ -22,6 +22,9 @@ std::vector<uint8_t> read_binary_file(const std::string& path, int64_t max_bytes
 // temporary is removed; one left by a killed run (PATH.tmp.PID whose process no
 // longer exists) is removed by the next write of PATH (remove_stale_temporaries).
 void write_file_atomic(const std::string& path, const void* data, size_t size);
+inline void write_file_atomic(const std::string& path, const std::string& text) {
+  write_file_atomic(path, text.data(), text.size());
+}
 
 // Removes PATH.tmp.PID files beside PATH whose process PID no longer exists
 // (kill -9 part-way through a write). Best effort; never throws. A live

@@ -314,7 +314,7 @@ PlayerClip decode_player_clip(const std::string& text, const std::string& source
 
 void write_player_clip_file(const std::string& path, const PlayerClip& clip) {
   const std::string text = encode_player_clip(clip);
-  write_file_atomic(path, text.data(), text.size());
+  write_file_atomic(path, text);
 }
 
 PlayerClip read_player_clip_file(const std::string& path) {

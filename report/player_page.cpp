@@ -17,7 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-void write_text(const std::string& path, const std::string& text) { write_file_atomic(path, text.data(), text.size()); }
 
 }  // namespace
 
@@ -30,7 +29,7 @@ std::string three_js_source_path() {
 void write_player_assets(const std::string& dir) {
   const std::string player_dir = dir + "/player";
   fs::create_directories(player_dir);
-  for (const auto& [name, text] : embedded_player_assets()) write_text(player_dir + "/" + name, text);
+  for (const auto& [name, text] : embedded_player_assets()) write_file_atomic(player_dir + "/" + name, text);
   const std::string three = three_js_source_path();
   if (!fs::is_regular_file(three)) {
     fail("player: three.js is not at {} (expected three@0.170.0's build/three.cjs); run scripts/setup.sh, which "
@@ -39,7 +38,7 @@ void write_player_assets(const std::string& dir) {
          three);
   }
   // The CommonJS build as a classic script: one function scope, its exports as self.THREE.
-  write_text(player_dir + "/three.js", "// three.js (" + three + "), wrapped by trajaug as a classic script\n"
+  write_file_atomic(player_dir + "/three.js", "// three.js (" + three + "), wrapped by trajaug as a classic script\n"
                                        "(function () {\nvar exports = {};\n" +
                                            read_text_file(three, int64_t{64} << 20) + "\nself.THREE = exports;\n})();\n");
 }
@@ -70,7 +69,7 @@ std::string player_page_html(const PlayerPage& page, const std::string& player_m
 void write_player_page(const std::string& html_path, const PlayerPage& page) {
   const fs::path parent = fs::path(html_path).parent_path();
   write_player_assets(parent.empty() ? "." : parent.string());
-  write_text(html_path, player_page_html(page));
+  write_file_atomic(html_path, player_page_html(page));
 }
 
 }  // namespace trajaug

@@ -125,7 +125,7 @@ void write_reproduce_report(const std::string& out_dir, const ReportLayout& layo
   }
   if (!missing.empty()) spdlog::warn("report: {} without its player: {}", html_path, missing);
   const std::string html = player_page_html(page, missing);
-  write_file_atomic(html_path, html.data(), html.size());
+  write_file_atomic(html_path, html);
   spdlog::info("report: wrote {} ({} player clips)", html_path, entries.size());
 }
 

@@ -76,7 +76,7 @@ void write_training_record(const std::string& path, const std::vector<Table1Trai
     text += fmt::format("{} {} {} {:.17g} {:.17g} {:.17g}\n", r.network, r.budget, r.iterations, r.epochs, r.first_loss,
                         r.final_loss);
   }
-  write_file_atomic(path, text.data(), text.size());
+  write_file_atomic(path, text);
 }
 
 std::vector<Table1Training> read_training_record(const std::string& path, const std::string& dataset, uint64_t seed) {
@@ -592,9 +592,9 @@ std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config
       }
       if (run.ok) {
         const std::string path_csv = root_path_csv(rec);
-        write_file_atomic(stem + ".path.csv", path_csv.data(), path_csv.size());
+        write_file_atomic(stem + ".path.csv", path_csv);
         const std::string json = score_json(run.score) + "\n";
-        write_file_atomic(stem + ".json", json.data(), json.size());
+        write_file_atomic(stem + ".json", json);
         if (s.write_bvh && job.budget == 1.0) {
           const std::string bvh_dir = o.out + "/eval_bvh";
           fs::create_directories(bvh_dir);

@@ -169,7 +169,7 @@ void write_capture(const SynthCapture& cap, const std::string& dir) {
                          gait_speed_name(take.gait_speed[f]), gait_direction_name(take.gait_direction[f]),
                          take.step_hz[f]);
     }
-    write_file_atomic(staged.path(take.clip.name + ".contacts.csv"), csv.data(), csv.size());
+    write_file_atomic(staged.path(take.clip.name + ".contacts.csv"), csv);
   }
   staged.commit();
 }

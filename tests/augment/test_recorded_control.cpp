@@ -38,7 +38,7 @@ std::string temp_path(const std::string& name) {
 }
 
 void write_bytes(const std::string& path, const std::vector<uint8_t>& b) { write_file_atomic(path, b.data(), b.size()); }
-void write_text(const std::string& path, const std::string& s) { write_file_atomic(path, s.data(), s.size()); }
+void write_text(const std::string& path, const std::string& s) { write_file_atomic(path, s); }
 
 const RecordedSimulation& walk_sim() {
   static const RecordedSimulation s = read_recorded_simulation(kWalk);

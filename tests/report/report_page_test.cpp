@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 using test_fixture::error_of;
 using test_fixture::has;
 
-void write(const std::string& path, const std::string& text) { write_file_atomic(path, text.data(), text.size()); }
+void write(const std::string& path, const std::string& text) { write_file_atomic(path, text); }
 
 PlayerClip clip(const std::string& dataset, const std::string& controller, const std::string& set) {
   PlayerClip c;

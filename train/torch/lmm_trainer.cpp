@@ -220,7 +220,6 @@ std::vector<Tensor> parameters_of(std::initializer_list<Mlp*> nets) {
   return p;
 }
 
-void write_text_atomic(const std::string& path, const std::string& text) { write_file_atomic(path, text.data(), text.size()); }
 
 // ---- the three networks ----
 
@@ -334,7 +333,7 @@ LmmTrainReport train_decompressor(const LmmData& d, const LmmTrainOptions& o, co
   hf.scale = d.features.scale;
   write_holden_features(out_dir + "/features.bin", hf);
   write_holden_latent(out_dir + "/latent.bin", lat);
-  write_text_atomic(out_dir + "/features_norm.txt", fmt::format("{:.9g}\n{:.9g}\n", fmt::join(hf.offset, " "),
+  write_file_atomic(out_dir + "/features_norm.txt", fmt::format("{:.9g}\n{:.9g}\n", fmt::join(hf.offset, " "),
                                                                 fmt::join(hf.scale, " ")));
   write_nnet(out_dir + "/decompressor.bin", to_flat_net(decompressor));
   return r;

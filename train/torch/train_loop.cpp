@@ -140,7 +140,7 @@ TrainLoopResult run_train_loop(TrainLoopSpec& spec, const std::string& out_dir, 
     c.log = log;
     save_checkpoint(ckpt_path, c);
     const std::string csv = csv_text(columns, log);
-    write_file_atomic(csv_path, csv.data(), csv.size());
+    write_file_atomic(csv_path, csv);
   };
   std::vector<double> sums(nt, 0.0);
   std::vector<float> term_values(nt);
