@@ -24,96 +24,134 @@ namespace {
 constexpr int kLanes = FeatureIndex::kLanes;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-// The kernels below are compiled for AVX-512, AVX2 and baseline x86-64 and
-// picked at load time (GCC function multiversioning). A 16-float vector type
-// is one register on AVX-512 and two or four on the others. Exactness rests on
-// two things: each lane sums its squares in dimension order, as cost() does
-// (and as the KD-tree this replaced did, so costs are unchanged), and no
+// The kernels below work on kLanes floats at a time held as kLanes / W native
+// vectors of W floats, and are compiled three times (GCC function
+// multiversioning, picked at load time): W = 16 for AVX-512, 8 for AVX2, 4 for
+// baseline x86-64. (One 16-float vector type for every target, as before,
+// left AVX2 with its accumulators spilled to the stack on every dimension:
+// 16x slower than it should be on a machine without AVX-512.) Exactness rests
+// on two things: each lane sums its squares in dimension order, as cost()
+// does (and as the KD-tree this replaced did, so costs are unchanged), and no
 // multiply-add is contracted (this file is compiled with -ffp-contract=off).
-// So the costs are bit for bit cost()'s, and a box's bound is never above the
-// cost of a frame inside it: each clamped difference is at most the frame's,
-// and rounding is monotonic through the squares and the running sum. The same
-// holds for a prefix of the dimensions, which lets a block be abandoned early.
+// So the costs are bit for bit cost()'s on every target, and a box's bound is
+// never above the cost of a frame inside it: each clamped difference is at
+// most the frame's, and rounding is monotonic through the squares and the
+// running sum. The same holds for a prefix of the dimensions, which lets a
+// block be abandoned early.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-#define TRAJAUG_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#define TRAJAUG_MULTIVERSION 1
 #else
-#define TRAJAUG_CLONES
+#define TRAJAUG_MULTIVERSION 0
 #endif
 #define TRAJAUG_INLINE inline __attribute__((always_inline))
 
-typedef float V16 __attribute__((vector_size(kLanes * sizeof(float))));
-typedef int32_t I16 __attribute__((vector_size(kLanes * sizeof(int32_t))));
+// kLanes floats as kLanes / W vectors of W floats.
+template <int W>
+struct Pack {
+  static constexpr int kParts = kLanes / W;
+  typedef float V __attribute__((vector_size(W * sizeof(float))));
+  V part[kParts];
+  float lane(int l) const { return part[l / W][l % W]; }
+};
 
-// By reference: a vector passed by value would change the ABI between clones.
-TRAJAUG_INLINE void load(V16& v, const float* p) { std::memcpy(&v, p, sizeof v); }
+template <int W>
+TRAJAUG_INLINE void clear(Pack<W>& p) {
+  for (int k = 0; k < Pack<W>::kParts; ++k) p.part[k] = typename Pack<W>::V{};
+}
 
-TRAJAUG_INLINE float min_lane(const V16& x) {
-  V16 a = x;
-  const I16 s8 = {8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7};
-  const I16 s4 = {4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11};
-  const I16 s2 = {2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13};
-  const I16 s1 = {1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14};
-  V16 b = __builtin_shuffle(a, s8);
+// The smallest of one vector's W lanes (compare-and-select, halving).
+typedef float F16 __attribute__((vector_size(16 * sizeof(float))));
+typedef float F8 __attribute__((vector_size(8 * sizeof(float))));
+typedef float F4 __attribute__((vector_size(4 * sizeof(float))));
+typedef int32_t I16 __attribute__((vector_size(16 * sizeof(int32_t))));
+typedef int32_t I8 __attribute__((vector_size(8 * sizeof(int32_t))));
+typedef int32_t I4 __attribute__((vector_size(4 * sizeof(int32_t))));
+// By reference: a vector passed or returned by value would change the ABI
+// between the versions.
+TRAJAUG_INLINE float min_of(const F4& x) {
+  F4 a = x;
+  F4 b = __builtin_shuffle(a, I4{2, 3, 0, 1});
   a = a < b ? a : b;
-  b = __builtin_shuffle(a, s4);
+  b = __builtin_shuffle(a, I4{1, 0, 3, 2});
   a = a < b ? a : b;
-  b = __builtin_shuffle(a, s2);
+  return a[0];
+}
+TRAJAUG_INLINE float min_of(const F8& x) {
+  F8 a = x;
+  F8 b = __builtin_shuffle(a, I8{4, 5, 6, 7, 0, 1, 2, 3});
   a = a < b ? a : b;
-  b = __builtin_shuffle(a, s1);
+  b = __builtin_shuffle(a, I8{2, 3, 0, 1, 6, 7, 4, 5});
+  a = a < b ? a : b;
+  b = __builtin_shuffle(a, I8{1, 0, 3, 2, 5, 4, 7, 6});
+  a = a < b ? a : b;
+  return a[0];
+}
+TRAJAUG_INLINE float min_of(const F16& x) {
+  F16 a = x;
+  F16 b = __builtin_shuffle(a, I16{8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7});
+  a = a < b ? a : b;
+  b = __builtin_shuffle(a, I16{4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11});
+  a = a < b ? a : b;
+  b = __builtin_shuffle(a, I16{2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13});
+  a = a < b ? a : b;
+  b = __builtin_shuffle(a, I16{1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14});
   a = a < b ? a : b;
   return a[0];
 }
 
+template <int W>
+TRAJAUG_INLINE float min_lane(const Pack<W>& p) {
+  typename Pack<W>::V m = p.part[0];
+  for (int k = 1; k < Pack<W>::kParts; ++k) m = m < p.part[k] ? m : p.part[k];
+  return min_of(m);
+}
+
 // Offers the cheapest lane outside [lo, hi] of one block's costs to best.
-TRAJAUG_INLINE void offer(const V16& acc, const int32_t* __restrict frames, int lo, int hi, SearchResult& best) {
+template <int W>
+TRAJAUG_INLINE void offer(const Pack<W>& acc, const int32_t* __restrict frames, int lo, int hi, SearchResult& best) {
   if (!(min_lane(acc) < best.cost)) return;
   for (int l = 0; l < kLanes; ++l) {
     const int f = frames[l];
-    if (acc[l] < best.cost && !(f >= lo && f <= hi)) best = {f, acc[l]};
+    const float c = acc.lane(l);
+    if (c < best.cost && !(f >= lo && f <= hi)) best = {f, c};
   }
 }
 
 // Adds one dimension's squared differences to a partial sum: the frames of a
 // block, or the distances to a node's child boxes along that dimension.
-TRAJAUG_INLINE void add_frames(V16& s, const float* __restrict x, float qd) {
-  V16 a;
-  load(a, x);
-  a = qd - a;
-  s += a * a;
+template <int W>
+TRAJAUG_INLINE void add_frames(Pack<W>& s, const float* __restrict x, float qd) {
+  typedef typename Pack<W>::V V;
+  for (int k = 0; k < Pack<W>::kParts; ++k) {
+    V a;
+    std::memcpy(&a, x + k * W, sizeof a);
+    a = qd - a;
+    s.part[k] += a * a;
+  }
 }
-TRAJAUG_INLINE void add_boxes(V16& s, const float* __restrict lo, const float* __restrict hi, float qd) {
-  V16 l, h;
-  load(l, lo);
-  load(h, hi);
-  const V16 zero = {};
-  const V16 qv = zero + qd;
-  V16 c = qv < l ? l : qv;
-  c = c > h ? h : c;
-  c = qv - c;
-  s += c * c;
+template <int W>
+TRAJAUG_INLINE void add_boxes(Pack<W>& s, const float* __restrict lo, const float* __restrict hi, float qd) {
+  typedef typename Pack<W>::V V;
+  const V qv = V{} + qd;
+  for (int k = 0; k < Pack<W>::kParts; ++k) {
+    V l, h;
+    std::memcpy(&l, lo + k * W, sizeof l);
+    std::memcpy(&h, hi + k * W, sizeof h);
+    V c = qv < l ? l : qv;
+    c = c > h ? h : c;
+    c = qv - c;
+    s.part[k] += c * c;
+  }
 }
 
 // The costs of one block's kLanes frames ([dims][kLanes]), each lane summed in
-// dimension order as cost() sums.
-TRAJAUG_INLINE void block_costs(const float* __restrict x, const float* __restrict q, int dims, V16& out) {
-  V16 s = {};
-  for (int d = 0; d < dims; ++d) add_frames(s, x + d * kLanes, q[d]);
-  out = s;
-}
-
-// Lower bounds of the distance from q to each of a node's kLanes child boxes,
-// summed in the same order.
-TRAJAUG_INLINE void box_bounds(const float* __restrict lo, const float* __restrict hi, const float* __restrict q,
-                               int dims, V16& out) {
-  V16 s = {};
-  for (int d = 0; d < dims; ++d) add_boxes(s, lo + d * kLanes, hi + d * kLanes, q[d]);
-  out = s;
-}
-
+// dimension order as cost() sums, then offered to best.
+template <int W>
 TRAJAUG_INLINE void scan_block(const float* __restrict x, const int32_t* __restrict frames, const float* __restrict q,
                                int dims, int lo, int hi, SearchResult& best) {
-  V16 acc;
-  block_costs(x, q, dims, acc);
+  Pack<W> acc;
+  clear(acc);
+  for (int d = 0; d < dims; ++d) add_frames(acc, x + d * kLanes, q[d]);
   offer(acc, frames, lo, hi, best);
 }
 
@@ -122,10 +160,12 @@ TRAJAUG_INLINE void scan_block(const float* __restrict x, const int32_t* __restr
 // which only grow, already exceed the best in most lanes, and when they do in
 // all the rest of the block is not read. The sums are the same as above.
 constexpr int kPrefix = 12;
+template <int W>
 TRAJAUG_INLINE void scan_block_early_out(const float* __restrict x, const int32_t* __restrict frames,
                                          const float* __restrict q, int dims, int lo, int hi, SearchResult& best) {
-  if (dims < 2 * kPrefix) return scan_block(x, frames, q, dims, lo, hi, best);
-  V16 s = {};
+  if (dims < 2 * kPrefix) return scan_block<W>(x, frames, q, dims, lo, hi, best);
+  Pack<W> s;
+  clear(s);
   int d = 0;
   for (; d < kPrefix; ++d) add_frames(s, x + d * kLanes, q[d]);
   if (!(min_lane(s) < best.cost)) return;
@@ -133,10 +173,13 @@ TRAJAUG_INLINE void scan_block_early_out(const float* __restrict x, const int32_
   offer(s, frames, lo, hi, best);
 }
 
-TRAJAUG_CLONES void scan_blocks(const float* __restrict values, const int32_t* __restrict frames, int blocks, int dims,
-                                const float* __restrict q, int lo, int hi, SearchResult& best) {
+template <int W>
+TRAJAUG_INLINE void scan_blocks_w(const float* __restrict values, const int32_t* __restrict frames, int blocks,
+                                  int dims, const float* __restrict q, int lo, int hi, SearchResult& best) {
   const size_t stride = static_cast<size_t>(dims) * kLanes;
-  for (int b = 0; b < blocks; ++b) scan_block(values + b * stride, frames + static_cast<size_t>(b) * kLanes, q, dims, lo, hi, best);
+  for (int b = 0; b < blocks; ++b) {
+    scan_block<W>(values + b * stride, frames + static_cast<size_t>(b) * kLanes, q, dims, lo, hi, best);
+  }
 }
 
 struct TreeView {
@@ -151,7 +194,8 @@ struct TreeView {
 
 // Depth first, children in increasing order of their boxes' lower bounds; a
 // subtree is entered only while its bound is below the best cost so far.
-TRAJAUG_CLONES void tree_search(const TreeView& v, const float* __restrict q, int lo, int hi, SearchResult& best) {
+template <int W>
+TRAJAUG_INLINE void tree_search_w(const TreeView& v, const float* __restrict q, int lo, int hi, SearchResult& best) {
   struct Entry {
     float bound;
     int32_t ref;
@@ -165,17 +209,22 @@ TRAJAUG_CLONES void tree_search(const TreeView& v, const float* __restrict q, in
     if (!(e.bound < best.cost)) continue;
     if (e.ref < 0) {
       const size_t b = static_cast<size_t>(~e.ref);
-      scan_block_early_out(v.values + b * box_stride, v.frames + b * kLanes, q, v.dims, lo, hi, best);
+      scan_block_early_out<W>(v.values + b * box_stride, v.frames + b * kLanes, q, v.dims, lo, hi, best);
       continue;
     }
-    V16 acc;
-    box_bounds(v.box_lo + e.ref * box_stride, v.box_hi + e.ref * box_stride, q, v.dims, acc);
+    // Lower bounds of the distance from q to each of the node's child boxes,
+    // summed in the same order.
+    Pack<W> acc;
+    clear(acc);
+    const float* box_lo = v.box_lo + e.ref * box_stride;
+    const float* box_hi = v.box_hi + e.ref * box_stride;
+    for (int d = 0; d < v.dims; ++d) add_boxes(acc, box_lo + d * kLanes, box_hi + d * kLanes, q[d]);
     const int32_t* ch = v.children + static_cast<size_t>(e.ref) * (kLanes + 1);
     const int count = ch[kLanes];
     // Insertion sort, most expensive first, so the cheapest is popped first.
     const int base = top;
     for (int l = 0; l < count; ++l) {
-      const float b = acc[l];
+      const float b = acc.lane(l);
       if (!(b < best.cost)) continue;
       int i = top++;
       while (i > base && stack[i - 1].bound < b) {
@@ -186,6 +235,24 @@ TRAJAUG_CLONES void tree_search(const TreeView& v, const float* __restrict q, in
     }
   }
 }
+
+// One version per target, each with its own vector width.
+#if TRAJAUG_MULTIVERSION
+#define TRAJAUG_VERSIONS(NAME, PARAMS, ARGS)                                                   \
+  __attribute__((target("arch=x86-64-v4"))) void NAME PARAMS { NAME##_w<16> ARGS; }           \
+  __attribute__((target("arch=x86-64-v3"))) void NAME PARAMS { NAME##_w<8> ARGS; }            \
+  __attribute__((target("default"))) void NAME PARAMS { NAME##_w<4> ARGS; }
+#else
+#define TRAJAUG_VERSIONS(NAME, PARAMS, ARGS) \
+  void NAME PARAMS { NAME##_w<4> ARGS; }
+#endif
+TRAJAUG_VERSIONS(scan_blocks,
+                 (const float* __restrict values, const int32_t* __restrict frames, int blocks, int dims,
+                  const float* __restrict q, int lo, int hi, SearchResult& best),
+                 (values, frames, blocks, dims, q, lo, hi, best))
+TRAJAUG_VERSIONS(tree_search, (const TreeView& v, const float* __restrict q, int lo, int hi, SearchResult& best),
+                 (v, q, lo, hi, best))
+#undef TRAJAUG_VERSIONS
 
 }  // namespace
 
