@@ -202,8 +202,9 @@ const Tiled& tiled(int copies) {
       if (q < 50) check(t.index->brute_force(x, 1, 0, w).cost == s.cost, "the blocked scan", copies, q);
       check(t.index->search(x, 1, 0, w).cost == s.cost, "search", copies, q);
       check(t.index->search(x).cost == std::min(s.cost, t.index->brute_force_simd(x).cost), "search (cold)", copies, q);
-      // The reference sums sequentially, we in four chains: the same best cost
-      // to rounding (the warm start's frame counts as found for it).
+      // The reference's sums are its own expressions, compiled without our
+      // no-contraction rule: the same best cost to rounding (the warm start's
+      // frame counts as found for it).
       const float r = t.aabb->search(x, t.current[q]).cost;
       check(std::abs(r - s.cost) <= 1e-5f * (1.0f + s.cost), "the AABB reference", copies, q);
     }
