@@ -20,7 +20,6 @@
 #include "train/lmm_trainer.h"
 #include "train/optimizer.h"
 #include "train/torch/flat_parameters.h"
-#include "train/torch/nearest.h"
 #include "control/features.h"
 #include "motion/random.h"
 #include "tests/fixtures.h"
@@ -219,37 +218,6 @@ TEST(LmmTraining, TheStepperNeedsTheDecompressorsLatent) {
     EXPECT_NE(std::string(e.what()).find("latent.bin"), std::string::npos) << e.what();
   }
   std::filesystem::remove_all(dir);
-}
-
-}  // namespace
-}  // namespace trajaug
-
-namespace trajaug {
-namespace {
-
-TEST(BatchNearest, AgreesWithTheKdTreeOnNoisyQueries) {
-  const FeatureMatrix f = build_features(source(), FeatureSchema::defaults());
-  std::vector<uint32_t> all(static_cast<size_t>(f.frames));
-  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<uint32_t>(i);
-  const FeatureIndex index(f, all);
-  const BatchNearest batch(index);
-  Random rng(11);
-  const int n = 500;
-  std::vector<float> q(static_cast<size_t>(n) * f.dims);
-  for (int i = 0; i < n; ++i) {
-    const float* x = f.row(rng.index(f.frames));
-    const float sigma = static_cast<float>(rng.uniform()) * 2.0f;  // near and far queries
-    for (int c = 0; c < f.dims; ++c) q[static_cast<size_t>(i) * f.dims + c] = x[c] + sigma * static_cast<float>(rng.normal());
-  }
-  std::vector<SearchResult> got;
-  batch.search(q.data(), n, got);
-  for (int i = 0; i < n; ++i) {
-    const SearchResult kd = index.search(q.data() + static_cast<size_t>(i) * f.dims);
-    EXPECT_EQ(got[i].cost, kd.cost) << "query " << i;  // exact: the same float cost
-    if (got[i].frame != kd.frame) {
-      EXPECT_EQ(index.cost(q.data() + static_cast<size_t>(i) * f.dims, got[i].frame), kd.cost);  // a tie
-    }
-  }
 }
 
 }  // namespace

@@ -26,7 +26,6 @@
 #include "train/torch/distributed.h"
 #include "train/torch/train_loop.h"
 #include "train/torch/lmm_fused_step.h"
-#include "train/torch/nearest.h"
 
 namespace trajaug {
 
@@ -449,12 +448,11 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   std::vector<uint32_t> all(static_cast<size_t>(d.frames));
   std::iota(all.begin(), all.end(), 0u);
   const FeatureIndex index(d.features, all);
-  const BatchNearest nearest_of(index);
-  std::vector<SearchResult> found;
 
   ProcessGroup& group = process_group();
   const BatchShard shard = batch_shard(group, o.batch_size, "lmm projector");  // as the decompressor's
   const int B = shard.size;
+  std::vector<SearchResult> found(static_cast<size_t>(B));
   TrainLoopSpec spec;
   loop_basics(spec, o, LmmNetwork::kProjector);
   spec.terms = {"xval", "zval", "dist"};
@@ -466,8 +464,9 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
   ProjectorStep fused(projector, B, nf, nl);  // no op graph (train/torch/lmm_fused_step.h)
   spec.step = [&](Random& rng, int64_t) {
     // A frame's features plus noise of a random size; the target is the
-    // database's exact nearest frame to the noisy query (the KD-tree's answer,
-    // found for the whole batch at once: train/torch/nearest.h).
+    // database's exact nearest frame to the noisy query, from the box tree
+    // (control/feature_search.h; ~6x a brute-force matrix product over every
+    // frame for these far queries, docs/PERFORMANCE.md).
     float* xhat = fused.query();
     for (int i = 0; i < shard.global; ++i) {
       const float* x = d.features.row(rng.index(d.frames));
@@ -480,7 +479,7 @@ LmmTrainReport train_projector(const LmmData& d, const LmmTrainOptions& o, const
       float* q = xhat + static_cast<size_t>(b) * nf;
       for (int c = 0; c < nf; ++c) q[c] = x[c] + noise_std[c] * sigma * static_cast<float>(rng.normal());
     }
-    nearest_of.search(xhat, B, found);
+    for (int b = 0; b < B; ++b) found[static_cast<size_t>(b)] = index.search(xhat + static_cast<size_t>(b) * nf);
     float* target = fused.target();
     float* dist = fused.distance();
     for (int b = 0; b < B; ++b) {
