@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -129,35 +130,44 @@ std::string quoted(const std::string& s) {
   return out + "'";
 }
 
-// Rough seconds of the training stages on one core of this 2-core machine
-// (docs/PERFORMANCE.md), for the stage graph's start order only
+// Rough seconds of the training stages on one core of a 2-core AVX2 machine
+// (round 8, docs/RESULTS.md), for the stage graph's start order only
 // (StageSpec::cost). A dataset's frames come from its file size, in the
-// source's bytes per frame (the three share a skeleton).
+// source's bytes per frame (the three share a skeleton); one not made yet
+// counts as expect()'s multiple of the source (without it, TrajAug's chain,
+// the longest of the run, was costed as nothing until its dataset existed, so
+// it started last and ended the run alone on one core).
 class StageCosts {
  public:
   explicit StageCosts(std::string source) : source_(std::move(source)) {}
+  void expect(const std::string& path, double source_multiple) { expected_[path] = source_multiple; }
   double frames(const std::string& path) const {
     if (bytes_per_frame_ <= 0.0) {
-      const double n = static_cast<double>(std::max(1, load_tadb(source_).num_frames));
-      bytes_per_frame_ = static_cast<double>(fs::file_size(source_)) / n;
+      source_frames_ = static_cast<double>(std::max(1, load_tadb(source_).num_frames));
+      bytes_per_frame_ = static_cast<double>(fs::file_size(source_)) / source_frames_;
+    }
+    if (!fs::exists(path)) {
+      const auto it = expected_.find(path);
+      return source_frames_ * (it == expected_.end() ? 1.0 : it->second);
     }
     return static_cast<double>(fs::file_size(path)) / bytes_per_frame_;
   }
-  double phases(const std::string& db, double epochs) const { return frames(db) * (1.1e-3 * epochs + 0.45e-3); }
-  double mann(const std::string& db, double epochs) const { return frames(db) * 0.65e-3 * epochs; }
+  double phases(const std::string& db, double epochs) const { return frames(db) * (1.45e-3 * epochs + 0.6e-3); }
+  double mann(const std::string& db, double epochs) const { return frames(db) * 0.95e-3 * epochs; }
   // The LMM from budget fraction `from` to `to`: the decompressor's new
   // iterations, the stepper's and projector's all, and the feature building
   // and the projector's nearest-frame search, which grow with the frames.
   double lmm(const std::string& db, const LmmTrainOptions& o, double from, double to) const {
     const auto n = [&](LmmNetwork k) { return static_cast<double>(o.iterations[static_cast<int>(k)]); };
-    return (to - from) * n(LmmNetwork::kDecompressor) * 10e-3 +
-           to * (n(LmmNetwork::kStepper) * 17e-3 + n(LmmNetwork::kProjector) * 8e-3) +
-           frames(db) * (0.1e-3 + 0.37e-3 * to);
+    return (to - from) * n(LmmNetwork::kDecompressor) * 13e-3 +
+           to * (n(LmmNetwork::kStepper) * 22e-3 + n(LmmNetwork::kProjector) * 6e-3) +
+           frames(db) * (0.1e-3 + 0.1e-3 * to);
   }
 
  private:
   std::string source_;
-  mutable double bytes_per_frame_ = 0.0;
+  std::map<std::string, double> expected_;
+  mutable double bytes_per_frame_ = 0.0, source_frames_ = 0.0;
 };
 
 // The last stage of a plan: test sets, evaluation, the table and the figures
@@ -365,6 +375,7 @@ std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config
   const std::string fractions_text = fmt::format("budget fractions {}", fmt::join(fractions, " "));
 
   const auto costs = std::make_shared<StageCosts>(original.path);
+  costs->expect(trajaug.path, config.augment.size_multiplier + (config.augment.include_original ? 1.0 : 0.0));
   auto epochs_of = [](const TrainSchedule& t) { return t.iterations > 0 ? 1.0 : t.epochs; };
 
   // --- Phases (for MANN).
