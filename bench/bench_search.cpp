@@ -2,11 +2,13 @@
 // default 27-D features of the procedural LaFAN1-skeleton capture (8 minutes,
 // mirrored, 60 Hz: ~57.6k frames), tiled 5x and 18x with +-0.05 noise per copy
 // (~288k, ~1.04M frames). One thread, warm start everywhere (the bound is the
-// cost of the frame the query came from: motion matching's playing frame), two
-// query kinds:
+// cost of the frame the query came from: motion matching's playing frame),
+// three query kinds:
 //   near: a database frame plus +-0.01 noise;
 //   hard: a frame's pose features with another frame's trajectory features (a
-//         stick change, the queries that decide transitions).
+//         stick change, the queries that decide transitions);
+//   far:  the LMM projector's training queries (train/torch/lmm_trainer.cpp):
+//         a frame plus Gaussian noise of U(0,1) x (the column's std + 1).
 // Methods, all on the same features and queries:
 //   scan:   FeatureIndex::brute_force_simd, the blocked scan (physical baseline);
 //   aabb:   the reference's search (orangeduck/Motion-Matching, database.h),
@@ -140,8 +142,9 @@ struct Tiled {
   FeatureMatrix features;
   std::unique_ptr<FeatureIndex> index;
   std::unique_ptr<AabbReference> aabb;
-  std::vector<std::vector<float>> queries[2];  // near, hard
-  std::vector<float> bounds[2];
+  static constexpr int kKinds = 3;
+  std::vector<std::vector<float>> queries[kKinds];  // near, hard, far
+  std::vector<float> bounds[kKinds];
   std::vector<int> current;  // the frame each query (of either kind) came from
 };
 
@@ -181,20 +184,38 @@ const Tiled& tiled(int copies) {
   const int dims = b.features.dims;
   const int traj = b.features.schema.column(FeatureBlock::kTrajectoryPositions);
   const int count = copies > 5 ? 1000 : 2000;
+  // The columns' standard deviations, for the far queries' noise.
+  std::vector<double> mean(dims, 0.0), sq(dims, 0.0);
+  for (int f = 0; f < t.features.frames; ++f) {
+    for (int d = 0; d < dims; ++d) {
+      mean[d] += t.features.row(f)[d];
+      sq[d] += static_cast<double>(t.features.row(f)[d]) * t.features.row(f)[d];
+    }
+  }
+  std::vector<float> noise(dims);
+  for (int d = 0; d < dims; ++d) {
+    const double m = mean[d] / t.features.frames;
+    noise[d] = static_cast<float>(std::sqrt(std::max(0.0, sq[d] / t.features.frames - m * m)) + 1.0);
+  }
+  Random far_rng(7);  // its own draws: the near and hard queries stay those of earlier rounds
   for (int q = 0; q < count; ++q) {
     const int a = rng.index(t.features.frames), o = rng.index(t.features.frames);
-    std::vector<float> near(dims), hard(dims);
+    const float sigma = static_cast<float>(far_rng.uniform());
+    std::vector<float> near(dims), hard(dims), far(dims);
     for (int d = 0; d < dims; ++d) {
       near[d] = t.features.row(a)[d] + static_cast<float>(rng.uniform(-0.01, 0.01));
       hard[d] = d >= traj ? t.features.row(o)[d] : t.features.row(a)[d];
+      far[d] = t.features.row(a)[d] + noise[d] * sigma * static_cast<float>(far_rng.normal());
     }
     t.current.push_back(a);
     t.bounds[0].push_back(t.index->cost(near.data(), a));
     t.bounds[1].push_back(t.index->cost(hard.data(), a));
+    t.bounds[2].push_back(t.index->cost(far.data(), a));
     t.queries[0].push_back(std::move(near));
     t.queries[1].push_back(std::move(hard));
+    t.queries[2].push_back(std::move(far));
   }
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < Tiled::kKinds; ++k) {
     for (size_t q = 0; q < t.queries[k].size(); ++q) {
       const float* x = t.queries[k][q].data();
       const float w = t.bounds[k][q];
@@ -269,6 +290,10 @@ BENCHMARK_TEMPLATE(BM_Search, Method::kScan, 1)->Name("hard/scan")->Apply(sizes)
 BENCHMARK_TEMPLATE(BM_Search, Method::kAabb, 1)->Name("hard/aabb")->Apply(sizes);
 BENCHMARK_TEMPLATE(BM_Search, Method::kSearch, 1)->Name("hard/search")->Apply(sizes);
 BENCHMARK_TEMPLATE(BM_Search, Method::kSearchCold, 1)->Name("hard/search_cold")->Apply(sizes);
+BENCHMARK_TEMPLATE(BM_Search, Method::kScan, 2)->Name("far/scan")->Apply(sizes);
+BENCHMARK_TEMPLATE(BM_Search, Method::kAabb, 2)->Name("far/aabb")->Apply(sizes);
+BENCHMARK_TEMPLATE(BM_Search, Method::kSearch, 2)->Name("far/search")->Apply(sizes);
+BENCHMARK_TEMPLATE(BM_Search, Method::kSearchCold, 2)->Name("far/search_cold")->Apply(sizes);
 
 }  // namespace
 }  // namespace trajaug

@@ -32,6 +32,15 @@ class Controller {
   virtual void reset(const Pose& pose) = 0;
   virtual const Pose& step(const ControlInput& input) = 0;
   virtual float fps() const = 0;
+  // Steps n controllers, `controllers[j]` with `inputs[j]`, and points
+  // `poses[j]` at each one's new pose (valid until its next step). Called on
+  // one of them; the result is that of stepping each alone. The default does
+  // exactly that; a controller whose model costs more to read than to use
+  // (MannController) steps those sharing its model in one pass.
+  virtual void step_together(Controller* const* controllers, const ControlInput* const* inputs, int n,
+                             const Pose** poses) {
+    for (int j = 0; j < n; ++j) poses[j] = &controllers[j]->step(*inputs[j]);
+  }
 };
 
 }  // namespace trajaug

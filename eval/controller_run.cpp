@@ -1,5 +1,6 @@
 #include "eval/controller_run.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "models/lmm_controller.h"
@@ -46,24 +47,31 @@ struct EvalController::Model {
 
 EvalController::EvalController(const std::string& kind, const std::string& model_dir, const MotionDatabase& skeleton_db,
                                const MotionDatabase& search_db, const MotionMatchingOptions& mm,
-                               const MannControllerOptions& mann)
+                               const MannControllerOptions& mann, int instances)
     : model_(std::make_unique<Model>()) {
+  if (instances < 1) fail("eval: {} controller instances; expected at least 1", instances);
   if (kind == "mm") {
     model_->mm = std::make_unique<MotionMatchingData>(search_db, mm);
-    controller_ = std::make_unique<MotionMatchingController>(*model_->mm);
   } else if (kind == "mann") {
     model_->mann = std::make_unique<MannNet>(read_mann(model_dir + "/mann.bin"));
-    MannControllerOptions o = mann;
-    o.simulation = mm.simulation;
-    controller_ = std::make_unique<MannController>(*model_->mann, o);
   } else if (kind == "lmm") {
     model_->lmm = std::make_unique<LmmNets>(load_lmm_nets(model_dir));
-    LmmOptions o;
-    o.simulation = mm.simulation;
-    o.fps = skeleton_db.fps;
-    controller_ = std::make_unique<LmmController>(*model_->lmm, skeleton_db.skeleton.parents, o);
   } else {
     fail("unknown controller '{}'; expected mm, mann or lmm", kind);
+  }
+  for (int i = 0; i < instances; ++i) {
+    if (model_->mm) {
+      controllers_.push_back(std::make_unique<MotionMatchingController>(*model_->mm));
+    } else if (model_->mann) {
+      MannControllerOptions o = mann;
+      o.simulation = mm.simulation;
+      controllers_.push_back(std::make_unique<MannController>(*model_->mann, o));
+    } else {
+      LmmOptions o;
+      o.simulation = mm.simulation;
+      o.fps = skeleton_db.fps;
+      controllers_.push_back(std::make_unique<LmmController>(*model_->lmm, skeleton_db.skeleton.parents, o));
+    }
   }
 }
 
@@ -71,41 +79,118 @@ EvalController::~EvalController() = default;
 
 ControllerRecording run_controller(Controller& controller, const Skeleton& skeleton, const Pose& start,
                                    const TestSet& set) {
-  set.validate();
-  const int nb = skeleton.num_bones();
-  if (std::abs(controller.fps() - set.controls.fps) > 1e-3f) {
-    fail("eval '{}': the controller runs at {:g} Hz, the test set at {:g} Hz", set.name, controller.fps(), set.controls.fps);
+  std::vector<ControllerRunResult> r = run_controllers({&controller}, skeleton, start, {&set});
+  if (!r[0].error.empty()) throw Error(r[0].error);
+  return std::move(r[0].recording);
+}
+
+namespace {
+
+// One set's run: its checks, its recording so far, its error.
+struct SetRun {
+  Controller* controller = nullptr;
+  const TestSet* set = nullptr;
+  ControllerRunResult result;
+  bool active = false;
+};
+
+std::string run_check(const Controller& controller, const Skeleton& skeleton, const Pose& start, const TestSet& set) {
+  try {
+    set.validate();
+  } catch (const Error& e) {
+    return e.what();
   }
-  if (start.num_bones() != nb) fail("eval '{}': start pose has {} bones, the skeleton {}", set.name, start.num_bones(), nb);
-  ControllerRecording rec;
-  rec.fps = set.controls.fps;
-  rec.frames = set.controls.num_frames();
-  rec.bones = nb;
-  rec.num_contacts = static_cast<int>(start.contacts.size());
-  const size_t total = static_cast<size_t>(rec.frames) * nb;
-  rec.local_positions.resize(total);
-  rec.local_rotations.resize(total);
-  rec.world_positions.resize(total);
-  rec.contacts.assign(static_cast<size_t>(rec.frames) * rec.num_contacts, 0);
+  if (std::abs(controller.fps() - set.controls.fps) > 1e-3f) {
+    return fmt::format("eval '{}': the controller runs at {:g} Hz, the test set at {:g} Hz", set.name, controller.fps(),
+                       set.controls.fps);
+  }
+  if (start.num_bones() != skeleton.num_bones()) {
+    return fmt::format("eval '{}': start pose has {} bones, the skeleton {}", set.name, start.num_bones(),
+                       skeleton.num_bones());
+  }
+  return "";
+}
+
+// Records frame f's pose, or returns why it cannot be (the run then stops).
+std::string record_frame(ControllerRecording& rec, const Skeleton& skeleton, const TestSet& set, int f, const Pose& p,
+                         std::vector<Quat>& world_rot) {
+  const int nb = rec.bones;
+  if (p.num_bones() != nb) return fmt::format("eval '{}': frame {}: the controller gave {} bones, expected {}", set.name, f, p.num_bones(), nb);
+  for (int b = 0; b < nb; ++b) {
+    if (!p.positions[b].allFinite() || !p.rotations[b].coeffs().allFinite()) {
+      return fmt::format("eval '{}': frame {}: bone {} ({}) is not finite: the controller diverged", set.name, f, b,
+                         skeleton.names[b]);
+    }
+  }
+  const size_t o = static_cast<size_t>(f) * nb;
+  std::copy(p.positions.begin(), p.positions.end(), rec.local_positions.begin() + o);
+  std::copy(p.rotations.begin(), p.rotations.end(), rec.local_rotations.begin() + o);
+  forward_kinematics(skeleton.parents, p.positions.data(), p.rotations.data(), &rec.world_positions[o], world_rot.data());
+  for (int c = 0; c < rec.num_contacts && c < static_cast<int>(p.contacts.size()); ++c) {
+    rec.contacts[static_cast<size_t>(f) * rec.num_contacts + c] = p.contacts[c];
+  }
+  return "";
+}
+
+}  // namespace
+
+std::vector<ControllerRunResult> run_controllers(const std::vector<Controller*>& controllers, const Skeleton& skeleton,
+                                                 const Pose& start, const std::vector<const TestSet*>& sets) {
+  if (controllers.size() != sets.size()) fail("eval: {} controllers for {} test sets", controllers.size(), sets.size());
+  const int nb = skeleton.num_bones();
+  std::vector<SetRun> runs(sets.size());
+  int frames = 0;
+  for (size_t j = 0; j < sets.size(); ++j) {
+    SetRun& r = runs[j];
+    r.controller = controllers[j];
+    r.set = sets[j];
+    r.result.error = run_check(*r.controller, skeleton, start, *r.set);
+    if (!r.result.error.empty()) continue;
+    ControllerRecording& rec = r.result.recording;
+    rec.fps = r.set->controls.fps;
+    rec.frames = r.set->controls.num_frames();
+    rec.bones = nb;
+    rec.num_contacts = static_cast<int>(start.contacts.size());
+    const size_t total = static_cast<size_t>(rec.frames) * nb;
+    rec.local_positions.resize(total);
+    rec.local_rotations.resize(total);
+    rec.world_positions.resize(total);
+    rec.contacts.assign(static_cast<size_t>(rec.frames) * rec.num_contacts, 0);
+    r.controller->reset(start);
+    r.active = true;
+    frames = std::max(frames, rec.frames);
+  }
   std::vector<Quat> world_rot(nb);
-  controller.reset(start);
-  for (int f = 0; f < rec.frames; ++f) {
-    const Pose& p = controller.step(set.controls.inputs[f]);
-    if (p.num_bones() != nb) fail("eval '{}': frame {}: the controller gave {} bones, expected {}", set.name, f, p.num_bones(), nb);
-    for (int b = 0; b < nb; ++b) {
-      if (!p.positions[b].allFinite() || !p.rotations[b].coeffs().allFinite()) {
-        fail("eval '{}': frame {}: bone {} ({}) is not finite: the controller diverged", set.name, f, b, skeleton.names[b]);
+  std::vector<Controller*> step_controllers;
+  std::vector<const ControlInput*> inputs;
+  std::vector<const Pose*> poses;
+  std::vector<SetRun*> stepping;
+  for (int f = 0; f < frames; ++f) {
+    step_controllers.clear();
+    inputs.clear();
+    stepping.clear();
+    for (SetRun& r : runs) {
+      if (!r.active || f >= r.result.recording.frames) continue;
+      step_controllers.push_back(r.controller);
+      inputs.push_back(&r.set->controls.inputs[f]);
+      stepping.push_back(&r);
+    }
+    if (stepping.empty()) break;
+    poses.assign(stepping.size(), nullptr);
+    step_controllers.front()->step_together(step_controllers.data(), inputs.data(), static_cast<int>(stepping.size()),
+                                            poses.data());
+    for (size_t k = 0; k < stepping.size(); ++k) {
+      SetRun& r = *stepping[k];
+      r.result.error = record_frame(r.result.recording, skeleton, *r.set, f, *poses[k], world_rot);
+      if (!r.result.error.empty()) {
+        r.active = false;
+        r.result.recording = ControllerRecording{};
       }
     }
-    const size_t o = static_cast<size_t>(f) * nb;
-    std::copy(p.positions.begin(), p.positions.end(), rec.local_positions.begin() + o);
-    std::copy(p.rotations.begin(), p.rotations.end(), rec.local_rotations.begin() + o);
-    forward_kinematics(skeleton.parents, p.positions.data(), p.rotations.data(), &rec.world_positions[o], world_rot.data());
-    for (int c = 0; c < rec.num_contacts && c < static_cast<int>(p.contacts.size()); ++c) {
-      rec.contacts[static_cast<size_t>(f) * rec.num_contacts + c] = p.contacts[c];
-    }
   }
-  return rec;
+  std::vector<ControllerRunResult> out;
+  for (SetRun& r : runs) out.push_back(std::move(r.result));
+  return out;
 }
 
 FollowReference follow_reference(const TestSet& set, const SimulationOptions& simulation, const Pose& start,

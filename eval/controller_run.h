@@ -51,18 +51,21 @@ int evaluation_start_frame(const MotionDatabase& db);
 // Error for an unknown kind or an unreadable model.
 class EvalController {
  public:
+  // `instances` controllers on one loaded model (each with its own state), to
+  // run several test sets together (run_controllers).
   EvalController(const std::string& kind, const std::string& model_dir, const MotionDatabase& skeleton_db,
                  const MotionDatabase& search_db, const MotionMatchingOptions& mm,
-                 const MannControllerOptions& mann = MannControllerOptions{});
+                 const MannControllerOptions& mann = MannControllerOptions{}, int instances = 1);
   ~EvalController();
   EvalController(const EvalController&) = delete;
   EvalController& operator=(const EvalController&) = delete;
-  Controller& get() { return *controller_; }
+  Controller& get(int i = 0) { return *controllers_.at(static_cast<size_t>(i)); }
+  int instances() const { return static_cast<int>(controllers_.size()); }
 
  private:
   struct Model;
   std::unique_ptr<Model> model_;
-  std::unique_ptr<Controller> controller_;
+  std::vector<std::unique_ptr<Controller>> controllers_;
 };
 
 // Steers `controller` (reset to `start`) with every input of `set`. Throws
@@ -71,6 +74,19 @@ class EvalController {
 // set's.
 ControllerRecording run_controller(Controller& controller, const Skeleton& skeleton, const Pose& start,
                                    const TestSet& set);
+
+// run_controller for several sets at once, `controllers[j]` steered by
+// `sets[j]` (distinct controllers, usually one EvalController's instances),
+// frame by frame in lockstep through Controller::step_together, so MANN
+// controllers of one net read its weights once per frame for all sets. Each
+// result is what run_controller gives for that pair, or the message of the
+// Error it would throw (`error` non-empty; the other sets go on).
+struct ControllerRunResult {
+  ControllerRecording recording;
+  std::string error;
+};
+std::vector<ControllerRunResult> run_controllers(const std::vector<Controller*>& controllers, const Skeleton& skeleton,
+                                                 const Pose& start, const std::vector<const TestSet*>& sets);
 
 struct ControllerScore {
   std::string test_set;

@@ -48,35 +48,52 @@ std::vector<int> get_ints(BinaryReader& r, const char* what) {
   for (uint32_t i = 0; i < n; ++i) v.push_back(r.get<int32_t>(what));
   return v;
 }
-// o[out] += sum_e alpha_e (W_e v + b_e), W_e column-major [out x in]: axpy
-// form (vectorises without reassociating sums), compiled for AVX-512, AVX2 and
-// baseline x86-64 and picked at load time. The weights stream through once.
+// o_j[out] = sum_e alpha_je (W_e v_j + b_e) for n inputs j, W_e column-major
+// [out x in]: axpy form (vectorises without reassociating sums), compiled for
+// AVX-512, AVX2 and baseline x86-64 and picked at load time. Each group of four
+// columns is applied to all n inputs while it is in cache, so the weights
+// stream through once for the n (20 MB for the paper's shape: more than many
+// a last-level cache). Every o_j gets the same operations in the same order
+// whatever n is, so a batch's outputs are one input's bit for bit.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
 #define TRAJAUG_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define TRAJAUG_CLONES
 #endif
-TRAJAUG_CLONES void blend_layer(int experts, int out, int in, const float* const* w, const float* const* b,
-                                const float* alpha, const float* v, float* __restrict o) {
-  for (int r = 0; r < out; ++r) o[r] = 0.0f;
+TRAJAUG_CLONES void blend_layer(int experts, int out, int in, const float* const* w, const float* const* b, int n,
+                                const float* alpha, const float* const* v, float* const* o) {
+  for (int j = 0; j < n; ++j) {
+    for (int r = 0; r < out; ++r) o[j][r] = 0.0f;
+  }
   for (int e = 0; e < experts; ++e) {
-    const float a = alpha[e];
     const float* __restrict we = w[e];
     const float* __restrict be = b[e];
-    for (int r = 0; r < out; ++r) o[r] += a * be[r];
+    for (int j = 0; j < n; ++j) {
+      const float a = alpha[j * experts + e];
+      float* __restrict oj = o[j];
+      for (int r = 0; r < out; ++r) oj[r] += a * be[r];
+    }
     int i = 0;
-    for (; i + 4 <= in; i += 4) {  // four columns per pass over o
-      const float s0 = a * v[i], s1 = a * v[i + 1], s2 = a * v[i + 2], s3 = a * v[i + 3];
+    for (; i + 4 <= in; i += 4) {  // four columns per pass over each o_j
       const float* __restrict c0 = we + static_cast<size_t>(i) * out;
       const float* __restrict c1 = c0 + out;
       const float* __restrict c2 = c1 + out;
       const float* __restrict c3 = c2 + out;
-      for (int r = 0; r < out; ++r) o[r] += (s0 * c0[r] + s1 * c1[r]) + (s2 * c2[r] + s3 * c3[r]);
+      for (int j = 0; j < n; ++j) {
+        const float a = alpha[j * experts + e];
+        const float* vj = v[j];
+        const float s0 = a * vj[i], s1 = a * vj[i + 1], s2 = a * vj[i + 2], s3 = a * vj[i + 3];
+        float* __restrict oj = o[j];
+        for (int r = 0; r < out; ++r) oj[r] += (s0 * c0[r] + s1 * c1[r]) + (s2 * c2[r] + s3 * c3[r]);
+      }
     }
     for (; i < in; ++i) {
-      const float s = a * v[i];
       const float* __restrict col = we + static_cast<size_t>(i) * out;
-      for (int r = 0; r < out; ++r) o[r] += s * col[r];
+      for (int j = 0; j < n; ++j) {
+        const float s = alpha[j * experts + e] * v[j][i];
+        float* __restrict oj = o[j];
+        for (int r = 0; r < out; ++r) oj[r] += s * col[r];
+      }
     }
   }
 }
@@ -132,28 +149,48 @@ void MannNet::validate() const {
 }
 
 void MannNet::evaluate(const float* x, const float* g, float* y, std::vector<float>* alpha_out) const {
+  evaluate_batch(1, &x, &g, &y, &alpha_out);
+}
+
+void MannNet::evaluate_batch(int n, const float* const* x, const float* const* g, float* const* y,
+                             std::vector<float>* const* alpha_out) const {
+  if (n <= 0) return;
   const MannLayout& l = layout;
-  const Eigen::VectorXf gn = (Eigen::Map<const Eigen::VectorXf>(g, l.g_size()) - g_mean).cwiseQuotient(g_std);
-  Eigen::VectorXf h = gating_w0 * gn + gating_b0;
-  h = h.unaryExpr([](float v) { return v > 0.0f ? v : std::expm1(v); });
-  Eigen::VectorXf a = gating_w1 * h + gating_b1;
-  a = (a.array() - a.maxCoeff()).exp();
-  a /= a.sum();
-  Eigen::VectorXf v = (Eigen::Map<const Eigen::VectorXf>(x, l.x_size()) - x_mean).cwiseQuotient(x_std);
-  std::vector<const float*> w(experts), b(experts);
+  std::vector<float> alpha(static_cast<size_t>(n) * experts);
+  std::vector<Eigen::VectorXf> v(static_cast<size_t>(n)), o(static_cast<size_t>(n));
+  for (int j = 0; j < n; ++j) {
+    const Eigen::VectorXf gn = (Eigen::Map<const Eigen::VectorXf>(g[j], l.g_size()) - g_mean).cwiseQuotient(g_std);
+    Eigen::VectorXf h = gating_w0 * gn + gating_b0;
+    h = h.unaryExpr([](float t) { return t > 0.0f ? t : std::expm1(t); });
+    Eigen::VectorXf a = gating_w1 * h + gating_b1;
+    a = (a.array() - a.maxCoeff()).exp();
+    a /= a.sum();
+    std::copy(a.data(), a.data() + experts, alpha.data() + static_cast<size_t>(j) * experts);
+    v[j] = (Eigen::Map<const Eigen::VectorXf>(x[j], l.x_size()) - x_mean).cwiseQuotient(x_std);
+  }
+  std::vector<const float*> w(experts), b(experts), vp(static_cast<size_t>(n));
+  std::vector<float*> op(static_cast<size_t>(n));
   for (size_t k = 0; k < weights.size(); ++k) {
     const int out = static_cast<int>(weights[k][0].rows()), in = static_cast<int>(weights[k][0].cols());
     for (int e = 0; e < experts; ++e) {
       w[e] = weights[k][e].data();
       b[e] = biases[k][e].data();
     }
-    Eigen::VectorXf o(out);
-    blend_layer(experts, out, in, w.data(), b.data(), a.data(), v.data(), o.data());
-    if (k + 1 < weights.size()) o = o.unaryExpr([](float t) { return t > 0.0f ? t : std::expm1(t); });
-    v = std::move(o);
+    for (int j = 0; j < n; ++j) {
+      o[j].resize(out);
+      vp[j] = v[j].data();
+      op[j] = o[j].data();
+    }
+    blend_layer(experts, out, in, w.data(), b.data(), n, alpha.data(), vp.data(), op.data());
+    for (int j = 0; j < n; ++j) {
+      if (k + 1 < weights.size()) o[j] = o[j].unaryExpr([](float t) { return t > 0.0f ? t : std::expm1(t); });
+      std::swap(v[j], o[j]);
+    }
   }
-  Eigen::Map<Eigen::VectorXf>(y, l.y_size()) = v.cwiseProduct(y_std) + y_mean;
-  if (alpha_out) alpha_out->assign(a.data(), a.data() + a.size());
+  for (int j = 0; j < n; ++j) {
+    Eigen::Map<Eigen::VectorXf>(y[j], l.y_size()) = v[j].cwiseProduct(y_std) + y_mean;
+    if (alpha_out[j]) alpha_out[j]->assign(alpha.begin() + j * experts, alpha.begin() + (j + 1) * experts);
+  }
 }
 
 void write_mann(const std::string& path, const MannNet& n) {

@@ -38,6 +38,12 @@ struct MannNet {
   void validate() const;  // throws Error on inconsistent sizes or non-finite values
   // y [y_size] raw from x [x_size], g [g_size] raw; `alpha` gets the gate weights.
   void evaluate(const float* x, const float* g, float* y, std::vector<float>* alpha = nullptr) const;
+  // evaluate() of n inputs at once (alpha[j] may be null): each motion layer's
+  // weights stream through memory once for all n, so n controllers stepped
+  // together cost little more than one where the experts do not fit the cache.
+  // Each y[j] equals evaluate()'s for the same input bit for bit.
+  void evaluate_batch(int n, const float* const* x, const float* const* g, float* const* y,
+                      std::vector<float>* const* alpha) const;
 };
 
 void write_mann(const std::string& path, const MannNet& net);

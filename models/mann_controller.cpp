@@ -99,6 +99,33 @@ void MannController::reset(const Pose& pose) {
 }
 
 const Pose& MannController::step(const ControlInput& input) {
+  prepare(input);
+  net_.evaluate(x_.data(), g_.data(), y_.data(), &alpha_);
+  return finish();
+}
+
+void MannController::step_together(Controller* const* controllers, const ControlInput* const* inputs, int n,
+                                   const Pose** poses) {
+  std::vector<MannController*> cs(static_cast<size_t>(n));
+  for (int j = 0; j < n; ++j) {
+    cs[j] = dynamic_cast<MannController*>(controllers[j]);
+    if (!cs[j] || &cs[j]->net_ != &net_) return Controller::step_together(controllers, inputs, n, poses);
+  }
+  std::vector<const float*> x(static_cast<size_t>(n)), g(static_cast<size_t>(n));
+  std::vector<float*> y(static_cast<size_t>(n));
+  std::vector<std::vector<float>*> alpha(static_cast<size_t>(n));
+  for (int j = 0; j < n; ++j) {
+    cs[j]->prepare(*inputs[j]);
+    x[j] = cs[j]->x_.data();
+    g[j] = cs[j]->g_.data();
+    y[j] = cs[j]->y_.data();
+    alpha[j] = &cs[j]->alpha_;
+  }
+  net_.evaluate_batch(n, x.data(), g.data(), y.data(), alpha.data());
+  for (int j = 0; j < n; ++j) poses[j] = &cs[j]->finish();
+}
+
+void MannController::prepare(const ControlInput& input) {
   const MannLayout& l = net_.layout;
   const float fps = net_.fps, dt = 1.0f / fps;
   const int C = l.channels;
@@ -148,7 +175,15 @@ const Pose& MannController::step(const ControlInput& input) {
     }
   }
   encode_mann_input(l, in_, x_.data(), g_.data());
-  net_.evaluate(x_.data(), g_.data(), y_.data(), &alpha_);
+  gait_ = gait;
+  moving_ = input.gait != ControlGait::kIdle && input.stick.norm() >= 0.1f;
+}
+
+const Pose& MannController::finish() {
+  const MannLayout& l = net_.layout;
+  const float fps = net_.fps, dt = 1.0f / fps;
+  const int C = l.channels;
+  const int gait = gait_;
   for (int i = 0; i < l.y_size(); ++i) {
     const float lo = net_.y_mean[i] - options_.clamp_sigmas * net_.y_std[i];
     const float hi = net_.y_mean[i] + options_.clamp_sigmas * net_.y_std[i];
@@ -175,7 +210,7 @@ const Pose& MannController::step(const ControlInput& input) {
   // A half-life of 0 gives weight 1: the predicted angle as it is.
   const float pull = options_.phase_pull_halflife_s > 0.0f ? 1.0f - std::exp2(-dt / options_.phase_pull_halflife_s) : 1.0f;
   const float smooth = options_.amplitude_smoothing_s > 0.0f ? 1.0f - std::exp(-dt / options_.amplitude_smoothing_s) : 1.0f;
-  const bool moving = input.gait != ControlGait::kIdle && input.stick.norm() >= 0.1f;
+  const bool moving = moving_;
   for (int c = 0; c < C; ++c) {
     const float s = predicted_.manifold[2 * c], co = predicted_.manifold[2 * c + 1];
     const float f = std::clamp(predicted_.frequency[c], 0.0f, max_frequency_[c]);

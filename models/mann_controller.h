@@ -65,6 +65,10 @@ class MannController : public Controller {
   // Starts standing in `pose` (root world, bones local), phases at rest.
   void reset(const Pose& pose) override;
   const Pose& step(const ControlInput& input) override;
+  // MANN controllers of one net step with one pass over its weights
+  // (MannNet::evaluate_batch); the same poses as stepping each alone.
+  void step_together(Controller* const* controllers, const ControlInput* const* inputs, int n,
+                     const Pose** poses) override;
   float fps() const override { return net_.fps; }
   const std::vector<float>& gate() const { return alpha_; }
   // Output values clamped so far (0 for a net that stays on its data).
@@ -81,6 +85,8 @@ class MannController : public Controller {
     int gait = 0;
   };
   void write_pose();
+  void prepare(const ControlInput& input);  // step() up to the net's input
+  const Pose& finish();                     // step() after the net's output
 
   const MannNet& net_;
   MannControllerOptions options_;
@@ -100,6 +106,8 @@ class MannController : public Controller {
   std::vector<Quat> desired_rot_;
   Pose out_;
   long clamped_ = 0;
+  int gait_ = 0;         // prepare()'s gait class, for finish()
+  bool moving_ = false;  // prepare()'s "the stick asks to move"
 };
 
 }  // namespace trajaug

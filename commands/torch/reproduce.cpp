@@ -577,7 +577,16 @@ std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config
     const Dataset& d = datasets[job.dataset];
     const std::string c = job.controller;
     const std::string dir = c == "mm" ? std::string() : model_dir(d, job.seed, c, job.budget);
-    EvalController ctl(c, dir, source, dbs[job.dataset], mm, mann_runtime);
+    // Every set at once, in lockstep: a MANN's weights are read once per
+    // frame for all of them (run_controllers).
+    EvalController ctl(c, dir, source, dbs[job.dataset], mm, mann_runtime, static_cast<int>(sets.size()));
+    std::vector<Controller*> instances;
+    std::vector<const TestSet*> set_ptrs;
+    for (size_t si = 0; si < sets.size(); ++si) {
+      instances.push_back(&ctl.get(static_cast<int>(si)));
+      set_ptrs.push_back(&sets[si]);
+    }
+    std::vector<ControllerRunResult> results = run_controllers(instances, source.skeleton, start, set_ptrs);
     for (size_t si = 0; si < sets.size(); ++si) {
       const TestSet& set = sets[si];
       Table1Run run;
@@ -591,9 +600,9 @@ std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config
       fs::remove(stem + ".path.csv");  // no stale output of an earlier run survives a failed one
       fs::remove(stem + ".json");
       fs::remove(stem + ".clip.js");
-      ControllerRecording rec;
+      ControllerRecording rec = std::move(results[si].recording);
       try {
-        rec = run_controller(ctl.get(), source.skeleton, start, set);
+        if (!results[si].error.empty()) throw Error(results[si].error);
         run.score = score_run(rec, source.skeleton, set,
                               FollowReference{simulation_paths[si], mm.simulation, envelopes[job.dataset], {}});
         run.ok = true;
