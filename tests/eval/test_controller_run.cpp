@@ -104,6 +104,33 @@ TEST(ControllerRun, RefusesADivergingControllerOrAnotherRate) {
   EXPECT_THROW(run_controller(slow, s, toe_pose(), set), Error);
 }
 
+TEST(ControllerRun, SetsRunTogetherGiveEachSetsOwnRunAndItsOwnError) {
+  const Skeleton s = toe_skeleton();
+  const TestSet run = scripted_test_set("run"), walk = scripted_test_set("walk");
+  ASSERT_NE(run.controls.num_frames(), walk.controls.num_frames());  // sets of different lengths
+  SlidingFollower a(3, 1.0f), b(7, 2.0f), diverging(0, 1.0f), other_rate(0, 1.0f);
+  diverging.nan_at_ = 50;
+  other_rate.fps_ = 30.0f;
+  const std::vector<ControllerRunResult> together =
+      run_controllers({&a, &diverging, &b, &other_rate}, s, toe_pose(), {&run, &run, &walk, &walk});
+  ASSERT_EQ(together.size(), 4u);
+  SlidingFollower a1(3, 1.0f), b1(7, 2.0f);
+  const ControllerRecording ra = run_controller(a1, s, toe_pose(), run);
+  const ControllerRecording rb = run_controller(b1, s, toe_pose(), walk);
+  EXPECT_TRUE(together[0].error.empty()) << together[0].error;
+  EXPECT_TRUE(together[2].error.empty()) << together[2].error;
+  EXPECT_EQ(together[0].recording.frames, ra.frames);
+  EXPECT_EQ(together[2].recording.frames, rb.frames);
+  EXPECT_EQ(together[0].recording.world_positions, ra.world_positions);
+  EXPECT_EQ(together[2].recording.world_positions, rb.world_positions);
+  EXPECT_EQ(together[2].recording.local_rotations.size(), rb.local_rotations.size());
+  // The failures are run_controller's messages, and leave no recording.
+  EXPECT_NE(together[1].error.find("frame 50"), std::string::npos) << together[1].error;
+  EXPECT_NE(together[3].error.find("30 Hz"), std::string::npos) << together[3].error;
+  EXPECT_EQ(together[1].recording.frames, 0);
+  EXPECT_THROW(run_controllers({&a}, s, toe_pose(), {&run, &walk}), Error);
+}
+
 TEST(ControllerRun, StartPoseAndBvhOfARun) {
   const MotionDatabase db = test_fixture::procedural_database(0.3, 12.0);
   const Pose start = evaluation_start_pose(db);

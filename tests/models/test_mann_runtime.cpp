@@ -177,6 +177,66 @@ TEST(MannNet, BlendMatchesANaiveDoubleLoopAndTheFileRoundTrips) {
   std::filesystem::remove(path);
 }
 
+TEST(MannNet, ABatchEqualsEachInputAloneBitForBit) {
+  const MotionDatabase& db = phased();
+  const MannLayout l = layout_of(db);
+  const MannNet n = random_net(l, db, 37);
+  Random r(21);
+  const int batch = 5;
+  std::vector<std::vector<float>> x(batch, std::vector<float>(l.x_size())), g(batch, std::vector<float>(l.g_size()));
+  std::vector<std::vector<float>> y(batch, std::vector<float>(l.y_size())), alone(batch, std::vector<float>(l.y_size()));
+  std::vector<std::vector<float>> alpha(batch), alpha_alone(batch);
+  for (int j = 0; j < batch; ++j) {
+    for (float& v : x[j]) v = static_cast<float>(r.uniform(-1, 1));
+    for (float& v : g[j]) v = static_cast<float>(r.uniform(-1, 1));
+    n.evaluate(x[j].data(), g[j].data(), alone[j].data(), &alpha_alone[j]);
+  }
+  std::vector<const float*> xp, gp;
+  std::vector<float*> yp;
+  std::vector<std::vector<float>*> ap;
+  for (int j = 0; j < batch; ++j) {
+    xp.push_back(x[j].data());
+    gp.push_back(g[j].data());
+    yp.push_back(y[j].data());
+    ap.push_back(j == 2 ? nullptr : &alpha[j]);  // a null gate output is allowed
+  }
+  n.evaluate_batch(batch, xp.data(), gp.data(), yp.data(), ap.data());
+  for (int j = 0; j < batch; ++j) {
+    EXPECT_EQ(y[j], alone[j]) << "input " << j;
+    if (j != 2) {
+      EXPECT_EQ(alpha[j], alpha_alone[j]) << "input " << j;
+    }
+  }
+  EXPECT_TRUE(alpha[2].empty());
+  EXPECT_NE(y[0], y[1]);  // the inputs differ, so must the outputs
+}
+
+TEST(MannController, SteppedTogetherEqualsSteppedAlone) {
+  const MotionDatabase& db = phased();
+  const MannLayout l = layout_of(db);
+  const MannNet n = random_net(l, db, 64);
+  const ControlTrajectory c = load_recorded_control(test_fixture::recording("simulation_run.bin"));
+  MannController a(n, MannControllerOptions{}), b(n, MannControllerOptions{});
+  MannController a2(n, MannControllerOptions{}), b2(n, MannControllerOptions{});
+  const int offset = 400;  // b and b2 steer with a later part of the recording
+  for (int k = 0; k < 300; ++k) {
+    const Pose pa = a.step(c.inputs[k]);
+    const Pose pb = b.step(c.inputs[k + offset]);
+    Controller* cs[2] = {&a2, &b2};
+    const ControlInput* in[2] = {&c.inputs[k], &c.inputs[k + offset]};
+    const Pose* out[2] = {nullptr, nullptr};
+    a2.step_together(cs, in, 2, out);
+    for (int j = 0; j < pa.num_bones(); ++j) {
+      ASSERT_EQ(pa.positions[j], out[0]->positions[j]) << "frame " << k << " bone " << j;
+      ASSERT_EQ(pb.positions[j], out[1]->positions[j]) << "frame " << k << " bone " << j;
+      ASSERT_EQ(pa.rotations[j].coeffs(), out[0]->rotations[j].coeffs()) << "frame " << k << " bone " << j;
+    }
+    ASSERT_EQ(a.phases(), a2.phases());
+    ASSERT_EQ(b.gate(), b2.gate());
+  }
+  EXPECT_NE(a.phases(), b.phases());
+}
+
 TEST(MannController, StaysFiniteAndBoundedUnderRecordedSteering) {
   const MotionDatabase& db = phased();
   const MannLayout l = layout_of(db);
