@@ -2,8 +2,14 @@
 // 512, gating 128 over 5 phase channels, the 23-bone LaFAN1 skeleton), with
 // random weights (the cost does not depend on them), steered by the recorded
 // human control. Target (issue #5): <= 1 ms per frame on one core.
+// BM_MannStepTogether/N: N controllers of the one net stepped in lockstep
+// (Controller::step_together, as evaluation runs its test sets), time per
+// frame of all N: the experts stream through once per frame for the N.
 
 #include <benchmark/benchmark.h>
+
+#include <memory>
+#include <vector>
 
 #include "control/recorded_control.h"
 #include "models/mann.h"
@@ -39,6 +45,29 @@ void BM_MannStep(benchmark::State& state) {
   state.SetLabel("8 experts x 3 layers of 512, per frame");
 }
 BENCHMARK(BM_MannStep)->Unit(benchmark::kMicrosecond);
+
+void BM_MannStepTogether(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const MannNet net = random_net();
+  std::vector<std::unique_ptr<MannController>> owned;
+  std::vector<Controller*> cs;
+  for (int j = 0; j < n; ++j) {
+    owned.push_back(std::make_unique<MannController>(net, MannControllerOptions{}));
+    cs.push_back(owned.back().get());
+  }
+  const ControlTrajectory c = load_recorded_control(std::string(TRAJAUG_BENCH_SHARED_DIR) + "/reference/holden-lmm/simulation_walk.bin");
+  std::vector<const ControlInput*> in(static_cast<size_t>(n));
+  std::vector<const Pose*> out(static_cast<size_t>(n));
+  size_t k = 0;
+  for (auto _ : state) {
+    for (int j = 0; j < n; ++j) in[j] = &c.inputs[(k + 97 * static_cast<size_t>(j)) % c.inputs.size()];
+    cs[0]->step_together(cs.data(), in.data(), n, out.data());
+    benchmark::DoNotOptimize(out[0]->positions[0]);
+    k = (k + 1) % c.inputs.size();
+  }
+  state.SetLabel("per frame of all N controllers");
+}
+BENCHMARK(BM_MannStepTogether)->Arg(1)->Arg(5)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace trajaug
