@@ -137,6 +137,14 @@ std::string record_frame(ControllerRecording& rec, const Skeleton& skeleton, con
 std::vector<ControllerRunResult> run_controllers(const std::vector<Controller*>& controllers, const Skeleton& skeleton,
                                                  const Pose& start, const std::vector<const TestSet*>& sets) {
   if (controllers.size() != sets.size()) fail("eval: {} controllers for {} test sets", controllers.size(), sets.size());
+  for (size_t j = 0; j < controllers.size(); ++j) {
+    if (!controllers[j]) fail("eval: controller {} of {} is missing", j, controllers.size());
+    for (size_t k = 0; k < j; ++k) {
+      if (controllers[k] == controllers[j]) {
+        fail("eval: test sets {} and {} were given the same controller; each set needs its own (its state is per run)", k, j);
+      }
+    }
+  }
   const int nb = skeleton.num_bones();
   std::vector<SetRun> runs(sets.size());
   int frames = 0;

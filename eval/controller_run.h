@@ -80,7 +80,8 @@ ControllerRecording run_controller(Controller& controller, const Skeleton& skele
 // frame by frame in lockstep through Controller::step_together, so MANN
 // controllers of one net read its weights once per frame for all sets. Each
 // result is what run_controller gives for that pair, or the message of the
-// Error it would throw (`error` non-empty; the other sets go on).
+// Error it would throw (`error` non-empty; the other sets go on). Throws
+// Error when the counts differ or one controller is given for two sets.
 struct ControllerRunResult {
   ControllerRecording recording;
   std::string error;

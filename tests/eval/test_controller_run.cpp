@@ -129,6 +129,7 @@ TEST(ControllerRun, SetsRunTogetherGiveEachSetsOwnRunAndItsOwnError) {
   EXPECT_NE(together[3].error.find("30 Hz"), std::string::npos) << together[3].error;
   EXPECT_EQ(together[1].recording.frames, 0);
   EXPECT_THROW(run_controllers({&a}, s, toe_pose(), {&run, &walk}), Error);
+  EXPECT_THROW(run_controllers({&a, &a}, s, toe_pose(), {&run, &walk}), Error);  // one controller, two states
 }
 
 TEST(ControllerRun, StartPoseAndBvhOfARun) {
