@@ -130,8 +130,20 @@ void run_launch(const LaunchArgs& a, const Config&) {
       spawn_error = fmt::format("pipe: {}", std::strerror(errno));
       break;
     }
+    // The launcher's signals stay blocked from before the fork until the
+    // child has its default handlers back: a SIGTERM that reached the child
+    // in between would otherwise run the launcher's handler there and be
+    // lost, and the rank would start anyway (seen under load: a rank only
+    // SIGKILL stopped, 5 s later). Once unblocked, a pending one kills it.
+    sigset_t launcher_signals, saved_mask;
+    sigemptyset(&launcher_signals);
+    sigaddset(&launcher_signals, SIGCHLD);
+    sigaddset(&launcher_signals, SIGINT);
+    sigaddset(&launcher_signals, SIGTERM);
+    ::pthread_sigmask(SIG_BLOCK, &launcher_signals, &saved_mask);
     const pid_t pid = ::fork();
     if (pid < 0) {
+      ::pthread_sigmask(SIG_SETMASK, &saved_mask, nullptr);
       spawn_error = fmt::format("fork: {}", std::strerror(errno));
       break;
     }
@@ -153,6 +165,7 @@ void run_launch(const LaunchArgs& a, const Config&) {
       sigaction(SIGCHLD, &dfl, nullptr);
       sigaction(SIGINT, &dfl, nullptr);
       sigaction(SIGTERM, &dfl, nullptr);
+      ::pthread_sigmask(SIG_SETMASK, &saved_mask, nullptr);
       ::execvp(argv[0], argv.data());
       const std::string msg = fmt::format("[error] launch: cannot run '{}': {}\n", a.command[0], std::strerror(errno));
       if (::write(2, msg.data(), msg.size()) < 0) {
@@ -160,6 +173,7 @@ void run_launch(const LaunchArgs& a, const Config&) {
       }
       ::_exit(127);
     }
+    ::pthread_sigmask(SIG_SETMASK, &saved_mask, nullptr);
     ::setpgid(pid, pid);  // (both sides, so that a signal cannot come before the child's own call)
     ::close(out[1]);
     ::close(err[1]);
