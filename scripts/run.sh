@@ -4,7 +4,7 @@
 # the Original, Manual and TrajAug datasets, DeepPhase phases, MANN and the LMM
 # networks trained on each, every controller steered with the test sets, and
 # Table 1 with the coverage and the figures, and report.html (the table, the
-# figures and a three.js player of every controller's motion). About 20 minutes on 2 cores
+# figures and a three.js player of every controller's motion). About 19-22 minutes on 2 cores
 # (docs/RESULTS.md; the stages run two at a time, `reproduce --jobs`).
 #
 # Output goes to ${TRAJAUG_OUT:-out/quick}; TRAJAUG_CONFIG picks another preset
