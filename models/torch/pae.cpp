@@ -50,7 +50,7 @@ torch::Tensor PaeImpl::centre(const torch::Tensor& x, const torch::Tensor& scale
   return (x - x.mean(-1, true)) * scale;
 }
 
-PaeOutput PaeImpl::forward(const torch::Tensor& x) {
+PaeOutput PaeImpl::encode(const torch::Tensor& x) {
   const int T = options_.window, C = options_.phase_channels;
   PaeOutput out;
   torch::Tensor y = torch::elu(centre(conv1->forward(x), norm_scale));
@@ -69,11 +69,17 @@ PaeOutput PaeImpl::forward(const torch::Tensor& x) {
     phases.push_back(torch::atan2(v.select(1, 1), v.select(1, 0)) / (2.0 * M_PI));
   }
   out.phase = torch::stack(phases, 1);
+  return out;
+}
+
+PaeOutput PaeImpl::forward(const torch::Tensor& x) {
+  const int T = options_.window;
+  PaeOutput out = encode(x);
   const torch::Tensor signal =
       out.amplitude.unsqueeze(2) *
           torch::sin(2.0 * M_PI * (out.frequency.unsqueeze(2) * times.view({1, 1, T}) + out.phase.unsqueeze(2))) +
       out.offset.unsqueeze(2);
-  y = torch::elu(centre(deconv1->forward(signal), denorm_scale));
+  const torch::Tensor y = torch::elu(centre(deconv1->forward(signal), denorm_scale));
   out.reconstruction = deconv2->forward(y);
   return out;
 }

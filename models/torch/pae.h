@@ -35,6 +35,9 @@ class PaeImpl : public torch::nn::Module {
  public:
   explicit PaeImpl(const PaeOptions& options);
   PaeOutput forward(const torch::Tensor& x);
+  // The encoder alone: every field of forward()'s output but reconstruction
+  // (left undefined), computed by the same ops; labelling needs no decoder.
+  PaeOutput encode(const torch::Tensor& x);
   const PaeOptions& options() const { return options_; }
 
  private:

@@ -105,6 +105,56 @@ TEST(Mann, FlatRuntimeMatchesTheLibTorchModuleAndTheFileRoundTrips) {
   std::filesystem::remove_all(dir);
 }
 
+// The rollout's deferred expert-weight gradients (one product per layer over
+// all K calls) equal autograd's per-call sums, for every parameter, through a
+// fed-back output as the trainer's rollout has; the inputs' gradients too.
+TEST(Mann, DeferredExpertGradientsEqualAutogradsOverARollout) {
+  MannModuleOptions mo;
+  mo.x_size = 24;
+  mo.g_size = 10;
+  mo.y_size = 16;
+  mo.experts = 4;
+  mo.gating_hidden = 12;
+  mo.hidden = {32, 20};
+  mo.dropout = 0.0f;
+  const int B = 5, K = 4;
+  torch::manual_seed(11);
+  const torch::Tensor x0 = torch::randn({K, B, mo.x_size}), g = torch::randn({K, B, mo.g_size});
+  auto gradients = [&](bool defer, torch::Tensor* x_grad) {
+    torch::manual_seed(12);
+    MannModule m(mo);
+    m->train();
+    m->set_defer_weight_gradients(defer);
+    const torch::Tensor x_in = x0.clone().requires_grad_(true);
+    torch::Tensor loss = torch::zeros({});
+    torch::Tensor fed;
+    for (int k = 0; k < K; ++k) {
+      torch::Tensor x = x_in[k];
+      if (k > 0) x = torch::cat({x.narrow(1, 0, mo.x_size - mo.y_size), fed}, 1);
+      const torch::Tensor y = m->forward(x, g[k]);
+      loss = loss + (y - 0.3f).square().mean() * static_cast<float>(k + 1);
+      fed = y;
+    }
+    loss.backward();
+    if (defer) m->add_deferred_gradients();
+    *x_grad = x_in.grad();
+    std::vector<torch::Tensor> out;
+    for (const auto& p : m->parameters()) out.push_back(p.grad().clone());
+    return out;
+  };
+  torch::Tensor gx_graph, gx_deferred;
+  const std::vector<torch::Tensor> graph = gradients(false, &gx_graph);
+  const std::vector<torch::Tensor> deferred = gradients(true, &gx_deferred);
+  ASSERT_EQ(graph.size(), deferred.size());
+  for (size_t i = 0; i < graph.size(); ++i) {
+    ASSERT_TRUE(deferred[i].defined()) << "parameter " << i;
+    const float scale = graph[i].abs().max().item<float>();
+    ASSERT_GT(scale, 0.0f) << "parameter " << i;
+    EXPECT_LT((graph[i] - deferred[i]).abs().max().item<float>(), 1e-5f * scale) << "parameter " << i;
+  }
+  EXPECT_LT((gx_graph - gx_deferred).abs().max().item<float>(), 1e-5f * gx_graph.abs().max().item<float>());
+}
+
 TEST(Mann, TrainsAndTheControllerFollowsTheRecordedSteering) {
   const MotionDatabase& db = phased();
   const std::string dir = temp_dir("train");

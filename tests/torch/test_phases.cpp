@@ -218,5 +218,24 @@ TEST(Phases, EveryAutoencoderWeightHasAGradient) {
   }
 }
 
+// Labelling runs the encoder alone: the same phases, frequencies, amplitudes
+// and offsets as the whole autoencoder's, bit for bit.
+TEST(Phases, TheEncoderAloneGivesTheAutoencodersPhasesBitForBit) {
+  torch::manual_seed(4);
+  PaeOptions o;
+  o.input_channels = 12;
+  Pae pae(o);
+  pae->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::randn({9, o.input_channels, o.window});
+  const PaeOutput whole = pae->forward(x), enc = pae->encode(x);
+  EXPECT_FALSE(enc.reconstruction.defined());
+  EXPECT_TRUE(torch::equal(whole.latent, enc.latent));
+  EXPECT_TRUE(torch::equal(whole.phase, enc.phase));
+  EXPECT_TRUE(torch::equal(whole.frequency, enc.frequency));
+  EXPECT_TRUE(torch::equal(whole.amplitude, enc.amplitude));
+  EXPECT_TRUE(torch::equal(whole.offset, enc.offset));
+}
+
 }  // namespace
 }  // namespace trajaug

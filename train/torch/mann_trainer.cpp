@@ -88,6 +88,8 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   torch::manual_seed(mix_seed(o.seed, 21));
   MannModule mann(mo);
   mann->train();
+  // The rollout's K uses of each expert layer share one weight-gradient product.
+  mann->set_defer_weight_gradients(true);
 
   // Auxiliary losses on the denormalised predicted pose: the speed of the
   // contact joints the ground truth has planted, and bone lengths.
@@ -177,6 +179,12 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
     write_mann(dir + "/mann.bin", net);
     mann->train();
   };
+  Tensor graph_terms;  // the step's terms, whose graph spec.backward runs
+  spec.backward = [&] {
+    graph_terms.sum().backward();
+    graph_terms = Tensor();
+    mann->add_deferred_gradients();
+  };
   spec.step = [&](Random&, int64_t step) {
     for (const auto& [at, dir] : snapshots) {
       if (at == step) write_net(out_dir + "/" + dir);
@@ -201,7 +209,8 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
       terms = k == 0 ? t : terms + t;
       if (k + 1 < K) fed_pose = (yp.narrow(1, 0, l.pose_size()) * pose_y_std + pose_y_mean - pose_x_mean) / pose_x_std;
     }
-    return K == 1 ? terms : terms / static_cast<float>(K);
+    graph_terms = K == 1 ? terms : terms / static_cast<float>(K);
+    return graph_terms;
   };
   spdlog::info("mann: {} pairs, X {} G {} Y {}, {} experts, {} iterations ({:.1f} epochs of {} batches)", data.size(),
                l.x_size(), l.g_size(), l.y_size(), o.experts, spec.iterations,
@@ -216,8 +225,11 @@ MannTrainReport train_mann(const MotionDatabase& db, const MannTrainOptions& o, 
   rep.final_loss = r.final_loss;
   rep.ms_per_iteration = r.ms_per_iteration;
   rep.pairs = data.size();
-  spdlog::info("mann: {} iterations ({:.2f} ms/it), loss {:.4g} -> {:.4g}; wrote {}/mann.bin", r.iterations,
-               r.ms_per_iteration, r.first_loss, r.final_loss, out_dir);
+  spdlog::info(
+      "mann: {} iterations ({:.2f} ms/it: forward {:.2f}, backward {:.2f}, all-reduce {:.2f}, update {:.2f}), loss "
+      "{:.4g} -> {:.4g}; wrote {}/mann.bin",
+      r.iterations, r.ms_per_iteration, r.ms_forward, r.ms_backward, r.ms_allreduce, r.ms_update, r.first_loss,
+      r.final_loss, out_dir);
   return rep;
 }
 

@@ -140,7 +140,7 @@ PhaseReport label_phases(MotionDatabase& db, const PhaseOptions& o, const std::s
   };
   for (int f = 0; f < db.num_frames; f += 512) {
     const int n = std::min(512, db.num_frames - f);
-    const PaeOutput out = pae->forward(batch_of(torch::arange(f, f + n, torch::kInt64)));
+    const PaeOutput out = pae->encode(batch_of(torch::arange(f, f + n, torch::kInt64)));
     append(ph.phase, out.phase - torch::floor(out.phase));  // (-0.5, 0.5] -> [0, 1)
     append(ph.frequency, out.frequency);
     append(ph.amplitude, out.amplitude);
