@@ -3,7 +3,8 @@
 // holden-preset compressor + decompressor, 1.6 M parameters); the floors of
 // an iteration's matrix products alone; and whole iterations of the
 // decompressor and the stepper, the op graph they ran before against the
-// fused steps. `trajaug train lmm` times whole iterations on real data too
+// fused steps; and the MANN's rollout iteration, autograd's per-step expert
+// weight gradients against the deferred ones. `trajaug train lmm` times whole iterations on real data too
 // (its summary line); docs/PERFORMANCE.md has both.
 
 #include <malloc.h>
@@ -14,6 +15,7 @@
 
 #include "models/lmm_architecture.h"
 #include "models/torch/lmm_modules.h"
+#include "models/torch/mann_module.h"
 #include "train/optimizer.h"
 #include "train/torch/kinematics.h"
 #include "train/torch/lmm_fused_step.h"
@@ -294,6 +296,50 @@ void BM_StepperIteration(benchmark::State& state) {
   state.SetLabel(fused ? "fused rollout" : "op graph (before)");
 }
 BENCHMARK(BM_StepperIteration)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// One MANN training iteration as train_mann runs it (the quick preset's
+// shapes: experts 420-512-512-320 x 8, gating 130-128-8, dropout 0.3, batch
+// 32, a rollout of 8 steps fed its own predicted pose, L1 loss): Arg 0 lets
+// autograd add each step's expert-weight gradients (one depth-32 product per
+// step and layer), Arg 1 defers them to one product per layer.
+void BM_MannRolloutIteration(benchmark::State& state) {
+  torch::set_num_threads(1);
+  torch::manual_seed(0);
+  MannModuleOptions mo;
+  mo.x_size = 420;
+  mo.g_size = 130;
+  mo.y_size = 320;
+  MannModule mann(mo);
+  mann->train();
+  const bool deferred = state.range(0) == 1;
+  mann->set_defer_weight_gradients(deferred);
+  FlatParameters flat(mann->parameters());
+  OptimizerOptions oo;
+  oo.kind = OptimizerKind::kAdamW;
+  oo.amsgrad = false;
+  FusedOptimizer opt(oo, flat.size());
+  const int B = 32, K = 8, pose = 264;
+  const torch::Tensor X = torch::randn({K, B, mo.x_size}), G = torch::randn({K, B, mo.g_size}),
+                      Y = torch::randn({K, B, mo.y_size});
+  for (auto _ : state) {
+    torch::Tensor loss, fed;
+    for (int k = 0; k < K; ++k) {
+      const torch::Tensor x = k == 0 ? X[k] : torch::cat({X[k].narrow(1, 0, mo.x_size - pose), fed}, 1);
+      const torch::Tensor y = mann->forward(x, G[k]);
+      const torch::Tensor l = (y - Y[k]).abs().mean();
+      loss = k == 0 ? l : loss + l;
+      fed = y.narrow(1, 0, pose);
+    }
+    benchmark::DoNotOptimize(loss.item<float>());
+    loss.backward();
+    if (deferred) mann->add_deferred_gradients();
+    opt.step(flat.values(), flat.grads(), 0.0f);
+  }
+  const double mflop = 2.0 * 3.0 * K * B * (420.0 * 4096 + 512.0 * 4096 + 512.0 * 2560) / 1e6;
+  state.SetLabel(fmt::format("{}, {:.0f} MFLOP of expert products per iteration",
+                             deferred ? "deferred weight gradients" : "autograd (before)", mflop));
+}
+BENCHMARK(BM_MannRolloutIteration)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace trajaug
