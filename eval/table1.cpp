@@ -29,14 +29,14 @@ Stat stat_of(const std::vector<double>& v) {
 }
 
 struct CellStats {
-  Stat fs, r, not_completed, travelled, nominal, deviation, p95_deviation;
+  Stat fs, r, not_completed, travelled, nominal, deviation, p95_deviation, facing_deviation;
   int turns = 0, runs = 0, failed = 0;
   int following = 0, diverged = 0;  // of the runs with a score
   bool flagged() const { return runs > 0 && following < runs; }  // some run failed or did not follow
 };
 
 CellStats cell_stats(const std::vector<const Table1Run*>& runs) {
-  std::vector<double> fs, r, nc, tr, nom, dev, p95;
+  std::vector<double> fs, r, nc, tr, nom, dev, p95, facing;
   CellStats c;
   for (const Table1Run* run : runs) {
     ++c.runs;
@@ -53,6 +53,7 @@ CellStats cell_stats(const std::vector<const Table1Run*>& runs) {
     nom.push_back(f.nominal_m);
     dev.push_back(f.mean_deviation_m);
     p95.push_back(f.p95_deviation_m);
+    facing.push_back(f.mean_facing_deviation_deg);
     c.following += f.follows ? 1 : 0;
     c.diverged += f.diverged ? 1 : 0;
     c.turns = resp.turns;
@@ -60,6 +61,7 @@ CellStats cell_stats(const std::vector<const Table1Run*>& runs) {
   c.nominal = stat_of(nom);
   c.deviation = stat_of(dev);
   c.p95_deviation = stat_of(p95);
+  c.facing_deviation = stat_of(facing);
   c.fs = stat_of(fs);
   c.r = stat_of(r);
   c.not_completed = stat_of(nc);
@@ -201,11 +203,12 @@ std::string table1_markdown(const Table1& t) {
     }
   };
   per_cell_table("## Following the stick (runs that follow / runs; then the mean distance from the character "
-                 "simulation's root, m, mean over seeds)",
+                 "simulation's root, m, and the mean angle from its facing, degrees, means over seeds)",
                  [](const CellStats& cs) {
                    if (cs.runs == 0) return std::string("—");
                    std::string text = fmt::format("{}/{}", cs.following, cs.runs);
                    if (cs.deviation.n) text += fmt::format(", {:.2f} m", cs.deviation.mean);
+                   if (cs.facing_deviation.n) text += fmt::format(", {:.0f}°", cs.facing_deviation.mean);
                    if (cs.diverged) text += fmt::format(", {} diverged", cs.diverged);
                    if (cs.failed) text += fmt::format(", {} no score", cs.failed);
                    return text;
@@ -279,7 +282,7 @@ std::string table1_csv(const Table1& t) {
   std::ostringstream o;
   o << "dataset,controller,test_set,seeds,runs_failed,foot_skating_m_per_frame_30hz_mean,foot_skating_std,"
        "responsiveness_s_mean,responsiveness_std,turns,turns_not_completed_mean,runs_following,runs_diverged,"
-       "nominal_m,travelled_m_mean,mean_deviation_m_mean,p95_deviation_m_mean\n";
+       "nominal_m,travelled_m_mean,mean_deviation_m_mean,p95_deviation_m_mean,mean_facing_deviation_deg_mean\n";
   for (const std::string& c : t.controllers) {
     for (const std::string& d : t.datasets) {
       for (const std::string& s : t.test_sets) {
@@ -289,7 +292,7 @@ std::string table1_csv(const Table1& t) {
           << num(cs.fs, true) << ',' << num(cs.r, false) << ',' << num(cs.r, true) << ',' << cs.turns << ','
           << num(cs.not_completed, false) << ',' << cs.following << ',' << cs.diverged << ',' << num(cs.nominal, false)
           << ',' << num(cs.travelled, false) << ',' << num(cs.deviation, false) << ',' << num(cs.p95_deviation, false)
-          << '\n';
+          << ',' << num(cs.facing_deviation, false) << '\n';
       }
     }
   }
@@ -334,7 +337,9 @@ std::string table1_json(const Table1& t) {
           << ", \"nominal_m\": " << (cs.nominal.n ? json_number(cs.nominal.mean) : "null")
           << ", \"travelled_m_mean\": " << (cs.travelled.n ? json_number(cs.travelled.mean) : "null")
           << ", \"mean_deviation_m_mean\": " << (cs.deviation.n ? json_number(cs.deviation.mean) : "null")
-          << ", \"p95_deviation_m_mean\": " << (cs.p95_deviation.n ? json_number(cs.p95_deviation.mean) : "null") << "}";
+          << ", \"p95_deviation_m_mean\": " << (cs.p95_deviation.n ? json_number(cs.p95_deviation.mean) : "null")
+          << ", \"mean_facing_deviation_deg_mean\": "
+          << (cs.facing_deviation.n ? json_number(cs.facing_deviation.mean) : "null") << "}";
         first = false;
       }
     }

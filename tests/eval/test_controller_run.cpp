@@ -22,9 +22,10 @@ namespace {
 using test_fixture::toe_pose;
 using test_fixture::toe_skeleton;
 
-// Travels at `speed` along the stick's heading of `delay` frames ago, with the
-// toe always on the ground: it skates at exactly `speed` and answers each turn
-// `delay` frames late.
+// Travels at `speed` along the stick's heading of `delay` frames ago, facing
+// it, with the toe always on the ground (under the root, so turning does not
+// move it): it skates at exactly `speed` and answers each turn `delay` frames
+// late.
 class SlidingFollower : public Controller {
  public:
   SlidingFollower(int delay, float speed) : delay_(delay), speed_(speed) {}
@@ -38,6 +39,7 @@ class SlidingFollower : public Controller {
     headings_.push_back(heading_);
     const double h = headings_[std::max<int>(0, static_cast<int>(headings_.size()) - 1 - delay_)];
     out_.positions[0] += Vec3(static_cast<float>(std::sin(h)), 0.0f, static_cast<float>(std::cos(h))) * (speed_ / 60.0f);
+    out_.rotations[0] = quat_yaw(static_cast<float>(h));
     if (nan_at_ >= 0 && static_cast<int>(headings_.size()) == nan_at_ + 1) out_.positions[1].x() = std::nanf("");
     return out_;
   }

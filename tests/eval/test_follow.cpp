@@ -33,7 +33,10 @@ MotionEnvelope toe_envelope() {
 
 // Rides the character simulation, its velocity scaled by `gain` (1: exactly
 // the simulation's path). From frame `flail_at` to `flail_until` the toe
-// swings `flail_m` sideways; from `teleport_at` the root jumps 2 m every frame.
+// swings `flail_m` sideways; from `teleport_at` the root jumps 2 m every frame;
+// with `face_travel` the root faces its direction of travel instead of the
+// simulation's facing (a body that turns to walk forward where a strafe asks
+// it to keep its facing).
 class SimulationRider : public Controller {
  public:
   explicit SimulationRider(float gain) : gain_(gain) {}
@@ -47,6 +50,9 @@ class SimulationRider : public Controller {
     simulate(sim_, in, SimulationOptions{}, 1.0f / 60.0f);
     out_.positions[0] += (sim_.position - before) * gain_;
     out_.rotations[0] = sim_.rotation;
+    const Vec3 step = sim_.position - before;
+    if (face_travel && Vec3(step.x(), 0.0f, step.z()).norm() > 1e-4f) travel_yaw_ = yaw_of(step);
+    if (face_travel) out_.rotations[0] = quat_yaw(travel_yaw_);
     out_.positions[1] = Vec3(0.0f, -0.9f, 0.0f);
     if (flail_at >= 0 && frame_ >= flail_at && frame_ < flail_until) out_.positions[1] = Vec3(flail_m, -0.9f, 0.0f);
     if (teleport_at >= 0 && frame_ >= teleport_at) out_.positions[0].x() += 2.0f;
@@ -56,12 +62,14 @@ class SimulationRider : public Controller {
   float fps() const override { return 60.0f; }
   int flail_at = -1, flail_until = 1 << 30, teleport_at = -1;
   float flail_m = 1.0f;
+  bool face_travel = false;
 
  private:
   float gain_;
   SimulationState sim_;
   Pose out_;
   int frame_ = 0;
+  float travel_yaw_ = 0.0f;
 };
 
 ControllerScore score_of(Controller& c, const std::string& set_name) {
@@ -83,7 +91,32 @@ TEST(Follow, AControllerOnTheSimulationsPathFollows) {
     // Re-anchoring takes the velocity from the last frame's step: mm off.
     EXPECT_LT(f.mean_deviation_m, 0.01) << name;
     EXPECT_LT(f.p95_deviation_m, 0.02) << name;
+    EXPECT_LT(f.mean_facing_deviation_deg, 0.5) << name;
     EXPECT_FALSE(f.diverged);
+  }
+}
+
+TEST(Follow, FlagsAControllerThatTurnsItsBodyWhereAStrafeKeepsTheFacing) {
+  // The same path as the simulation's, but facing the way it travels: on the
+  // strafe set, which asks for a facing of its own, that is not following;
+  // on the forward sets, where the simulation faces the way it goes, it is
+  // (within the springs' lag at the turns).
+  SimulationRider strafe_turner(1.0f);
+  strafe_turner.face_travel = true;
+  const FollowScore f = score_of(strafe_turner, "strafe").follow;
+  EXPECT_FALSE(f.follows);
+  // The right places (~0.1 m: each re-anchored simulation starts from the
+  // turned body and turns back to the strafe's facing on its springs).
+  EXPECT_LT(f.mean_deviation_m, 0.3);
+  EXPECT_GT(f.mean_facing_deviation_deg, 30.0);
+  EXPECT_NE(f.verdict.find("mean facing error against the simulation"), std::string::npos) << f.verdict;
+  EXPECT_EQ(f.verdict.find("mean distance"), std::string::npos) << f.verdict;
+  for (const std::string name : {"walk", "run"}) {
+    SimulationRider walker(1.0f);
+    walker.face_travel = true;
+    const FollowScore g = score_of(walker, name).follow;
+    EXPECT_TRUE(g.follows) << name << ": " << g.verdict;
+    EXPECT_LT(g.mean_facing_deviation_deg, 30.0) << name;
   }
 }
 
@@ -215,15 +248,18 @@ TEST(Follow, Table1MarksCellsThatDidNotFollow) {
     r.score.follow.travelled_m = seed == 1 ? 85.0 : 18.0;
     r.score.travelled_m = r.score.follow.travelled_m;
     r.score.follow.mean_deviation_m = seed == 1 ? 0.4 : 9.3;
+    r.score.follow.mean_facing_deviation_deg = seed == 1 ? 4.0 : 60.0;
     t.runs.push_back(r);
   }
   const std::string md = table1_markdown(t);
   EXPECT_NE(md.find("| 0.0100 ± 0.0000 ✗ 1/2 |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| mann | Original | 1/2, 4.85 m |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| mann | Original | 1/2, 4.85 m, 32° |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 52 of 86 |"), std::string::npos) << md;
   const std::string js = table1_json(t);
   EXPECT_NE(js.find("\"runs_following\": 1, \"runs_diverged\": 0, \"comparable\": false"), std::string::npos) << js;
   EXPECT_NE(table1_csv(t).find(",1,0,86,51.5,4.85"), std::string::npos) << table1_csv(t);
+  EXPECT_NE(table1_csv(t).find(",0,32\n"), std::string::npos) << table1_csv(t);
+  EXPECT_NE(js.find("\"mean_facing_deviation_deg_mean\": 32}"), std::string::npos) << js;
   t.runs[1].score.follow.follows = true;
   EXPECT_NE(table1_markdown(t).find("| 0.0100 ± 0.0000 |"), std::string::npos);
 }
