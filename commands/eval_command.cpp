@@ -31,10 +31,11 @@ void run_eval(const EvalArgs& a, const Config& config) {
   const FollowScore& fo = score.follow;
   std::cout << fmt::format("{} on '{}': {} frames, travelled {:.1f} m of {:.1f} m nominal\n", a.controller, set.name,
                            score.frames, score.travelled_m, fo.nominal_m);
-  std::cout << fmt::format("  follows the stick: {} (root to the simulation: mean {:.2f} m, p95 {:.2f} m; facing: mean {:.1f} deg, "
-                           "p95 {:.1f} deg{})\n",
+  std::cout << fmt::format("  follows the stick: {} (root to the simulation: mean {:.2f} m, p95 {:.2f} m{}{})\n",
                            fo.follows ? "yes" : "NO", fo.mean_deviation_m, fo.p95_deviation_m,
-                           fo.mean_facing_deviation_deg, fo.p95_facing_deviation_deg,
+                           fo.strafe_frames > 0 ? fmt::format("; facing while strafing: mean {:.1f} deg, p95 {:.1f} deg",
+                                                              fo.mean_facing_deviation_deg, fo.p95_facing_deviation_deg)
+                                                : std::string(),
                            fo.follows ? "" : "; " + fo.verdict);
   if (!fo.follows) std::cout << "  its FS and R below are not comparable with a controller that follows\n";
   std::cout << fmt::format("  foot skating (Eq. 5): {:.5f} m/frame at 30 Hz ({:.4f} m/s)\n",

@@ -81,7 +81,7 @@ FollowScore follow_score(const ControllerRecording& run, const Skeleton& skeleto
     fail("follow: the run has {} bones, the training data's pose range {}", run.bones, env.lo.size());
   }
   FollowScore s;
-  std::vector<double> dev(run.frames), facing_dev(run.frames);
+  std::vector<double> dev(run.frames), facing_dev;
   std::vector<Vec3> root(run.frames);
   for (int f = 0; f < run.frames; ++f) root[f] = run.root(f);
   // The re-anchored simulation: from the character's root every `anchor`
@@ -111,23 +111,31 @@ FollowScore follow_score(const ControllerRecording& run, const Skeleton& skeleto
     }
     dev[f] = (ground(root[f]) - ground(sim.position)).norm();
     s.mean_deviation_m += dev[f];
-    facing_dev[f] = std::abs(wrap_angle(yaw_of(facing * Vec3::UnitZ()) - yaw_of(sim.rotation * Vec3::UnitZ()))) * 180.0 / M_PI;
-    s.mean_facing_deviation_deg += facing_dev[f];
+    if (set.controls.inputs[f].style == ControlStyle::kStrafe) {
+      facing_dev.push_back(std::abs(wrap_angle(yaw_of(facing * Vec3::UnitZ()) - yaw_of(sim.rotation * Vec3::UnitZ()))) *
+                           180.0 / M_PI);
+      s.mean_facing_deviation_deg += facing_dev.back();
+    }
     if (f > 0) {
       s.travelled_m += (ground(root[f]) - ground(root[f - 1])).norm();
       s.nominal_m += (ground(ref.simulation_path[f]) - ground(ref.simulation_path[f - 1])).norm();
     }
   }
+  auto p95 = [](std::vector<double> v) {
+    const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::ceil(0.95 * v.size())) - 1);
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return v[k];
+  };
   if (run.frames > 0) {
     s.mean_deviation_m /= run.frames;
-    s.mean_facing_deviation_deg /= run.frames;
-    auto p95 = [](std::vector<double> v) {
-      const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::ceil(0.95 * v.size())) - 1);
-      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-      return v[k];
-    };
     s.p95_deviation_m = p95(dev);
+  }
+  s.strafe_frames = static_cast<int>(facing_dev.size());
+  if (s.strafe_frames > 0) {
+    s.mean_facing_deviation_deg /= s.strafe_frames;
     s.p95_facing_deviation_deg = p95(facing_dev);
+  } else {
+    s.mean_facing_deviation_deg = s.p95_facing_deviation_deg = std::numeric_limits<double>::quiet_NaN();
   }
   // Divergence: a joint far outside the data's box, or the root too fast.
   const int w = window_frames(o.speed_window_s, run.fps);
@@ -172,10 +180,11 @@ FollowScore follow_score(const ControllerRecording& run, const Skeleton& skeleto
     reasons.push_back(fmt::format("mean distance to the simulation {:.2f} m (allowed {:.2f} m; p95 {:.2f} m)",
                                   s.mean_deviation_m, o.max_mean_deviation_m, s.p95_deviation_m));
   }
-  if (!(s.mean_facing_deviation_deg <= o.max_mean_facing_deviation_deg)) {
-    reasons.push_back(fmt::format("mean facing error against the simulation {:.0f} deg (allowed {:.0f} deg; p95 {:.0f} deg)",
-                                  s.mean_facing_deviation_deg, o.max_mean_facing_deviation_deg,
-                                  s.p95_facing_deviation_deg));
+  if (s.strafe_frames > 0 && !(s.mean_facing_deviation_deg <= o.max_mean_facing_deviation_deg)) {
+    reasons.push_back(fmt::format(
+        "mean facing error while strafing {:.0f} deg against the simulation's (allowed {:.0f} deg; p95 {:.0f} deg, {} "
+        "strafe frames)",
+        s.mean_facing_deviation_deg, o.max_mean_facing_deviation_deg, s.p95_facing_deviation_deg, s.strafe_frames));
   }
   if (s.diverged) reasons.push_back(fmt::format("diverged at {} ({} frames out of range)", s.diverged_reason, s.frames_out_of_range));
   s.follows = reasons.empty();

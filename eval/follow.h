@@ -18,13 +18,15 @@
 //     small speed difference over a minute-long set: motion matching on the
 //     procedural capture walks 11% slower than the springs ask and drifts
 //     6 m from them, while going exactly where the stick says),
-//   * it faces where the stick says: the mean angle between the character's
-//     facing (the root's yaw) and that same re-anchored simulation's is at
-//     most `max_mean_facing_deviation_deg` (30 degrees). A strafe asks for a
-//     facing of its own; a controller that turns its body to walk forward
-//     along the strafe's path goes to the right places but not as asked. The
-//     controllers measured so far stay within 3-6 degrees on every set
-//     (docs/EVALUATION.md), and
+//   * while the stick asks it to strafe, it keeps the facing asked for: over
+//     the frames whose control is a strafe (ControlStyle::kStrafe), the mean
+//     angle between the character's facing (the root's yaw) and that same
+//     re-anchored simulation's is at most `max_mean_facing_deviation_deg`
+//     (30 degrees). A controller that turns its body to walk forward along a
+//     strafe's path lands in the right places but does not do what the stick
+//     asks. Forward frames are not counted: there the facing follows the
+//     stick's direction and its lag is what responsiveness measures. The
+//     controllers measured so far keep 3-4 degrees (docs/EVALUATION.md), and
 //   * it did not diverge: a frame is out of range when a joint (in the root's
 //     ground frame) is more than `pose_margin_m` outside the box the training
 //     data's poses span, or the root moved faster over the last 0.25 s than
@@ -49,7 +51,7 @@ struct ControllerRecording;
 struct FollowOptions {
   double travel_tolerance = 0.2;       // |travelled / nominal - 1| allowed
   double max_mean_deviation_m = 1.0;   // mean root distance to the simulation
-  double max_mean_facing_deviation_deg = 30.0;  // mean facing angle to the simulation's
+  double max_mean_facing_deviation_deg = 30.0;  // mean facing angle to the simulation's while strafing
   double pose_margin_m = 0.3;          // beyond the data's per-joint box: diverged
   double speed_factor = 1.5;           // x the data's top 0.25 s root speed: diverged
   double speed_window_s = 0.25;
@@ -86,7 +88,9 @@ struct FollowReference {
 struct FollowScore {
   double nominal_m = 0.0, travelled_m = 0.0;            // ground path lengths
   double mean_deviation_m = 0.0, p95_deviation_m = 0.0;  // root vs the re-anchored simulation's, same frame
-  double mean_facing_deviation_deg = 0.0, p95_facing_deviation_deg = 0.0;  // facing vs the same simulation's
+  // Facing vs the same simulation's over the strafe frames; NaN when the set has none.
+  int strafe_frames = 0;
+  double mean_facing_deviation_deg = 0.0, p95_facing_deviation_deg = 0.0;
   bool diverged = false;
   int first_out_of_range_frame = -1;         // the first out-of-range frame (also when not diverged)
   std::string diverged_reason;     // its joint or speed, with the numbers

@@ -53,7 +53,7 @@ CellStats cell_stats(const std::vector<const Table1Run*>& runs) {
     nom.push_back(f.nominal_m);
     dev.push_back(f.mean_deviation_m);
     p95.push_back(f.p95_deviation_m);
-    facing.push_back(f.mean_facing_deviation_deg);
+    if (f.strafe_frames > 0) facing.push_back(f.mean_facing_deviation_deg);
     c.following += f.follows ? 1 : 0;
     c.diverged += f.diverged ? 1 : 0;
     c.turns = resp.turns;
@@ -203,12 +203,12 @@ std::string table1_markdown(const Table1& t) {
     }
   };
   per_cell_table("## Following the stick (runs that follow / runs; then the mean distance from the character "
-                 "simulation's root, m, and the mean angle from its facing, degrees, means over seeds)",
+                 "simulation's root, m, and while strafing the mean angle from its facing, degrees; means over seeds)",
                  [](const CellStats& cs) {
                    if (cs.runs == 0) return std::string("—");
                    std::string text = fmt::format("{}/{}", cs.following, cs.runs);
                    if (cs.deviation.n) text += fmt::format(", {:.2f} m", cs.deviation.mean);
-                   if (cs.facing_deviation.n) text += fmt::format(", {:.0f}°", cs.facing_deviation.mean);
+                   if (cs.facing_deviation.n) text += fmt::format(", {:.0f}° facing", cs.facing_deviation.mean);
                    if (cs.diverged) text += fmt::format(", {} diverged", cs.diverged);
                    if (cs.failed) text += fmt::format(", {} no score", cs.failed);
                    return text;

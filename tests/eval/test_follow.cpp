@@ -91,32 +91,39 @@ TEST(Follow, AControllerOnTheSimulationsPathFollows) {
     // Re-anchoring takes the velocity from the last frame's step: mm off.
     EXPECT_LT(f.mean_deviation_m, 0.01) << name;
     EXPECT_LT(f.p95_deviation_m, 0.02) << name;
-    EXPECT_LT(f.mean_facing_deviation_deg, 0.5) << name;
+    EXPECT_EQ(f.strafe_frames > 0, name == "strafe") << name;
+    if (f.strafe_frames > 0) {
+      EXPECT_LT(f.mean_facing_deviation_deg, 0.5) << name;
+    }
     EXPECT_FALSE(f.diverged);
   }
 }
 
 TEST(Follow, FlagsAControllerThatTurnsItsBodyWhereAStrafeKeepsTheFacing) {
   // The same path as the simulation's, but facing the way it travels: on the
-  // strafe set, which asks for a facing of its own, that is not following;
-  // on the forward sets, where the simulation faces the way it goes, it is
-  // (within the springs' lag at the turns).
+  // strafe set, which asks for a facing of its own, that is not following.
   SimulationRider strafe_turner(1.0f);
   strafe_turner.face_travel = true;
   const FollowScore f = score_of(strafe_turner, "strafe").follow;
   EXPECT_FALSE(f.follows);
+  EXPECT_GT(f.strafe_frames, 1000);
   // The right places (~0.1 m: each re-anchored simulation starts from the
   // turned body and turns back to the strafe's facing on its springs).
   EXPECT_LT(f.mean_deviation_m, 0.3);
   EXPECT_GT(f.mean_facing_deviation_deg, 30.0);
-  EXPECT_NE(f.verdict.find("mean facing error against the simulation"), std::string::npos) << f.verdict;
+  EXPECT_NE(f.verdict.find("mean facing error while strafing"), std::string::npos) << f.verdict;
   EXPECT_EQ(f.verdict.find("mean distance"), std::string::npos) << f.verdict;
+  EXPECT_NE(follow_json(f).find("\"strafe_frames\": " + std::to_string(f.strafe_frames)), std::string::npos);
+  // On the forward sets the simulation faces the way it goes and no frame
+  // asks for a facing: nothing to hold, and it follows.
   for (const std::string name : {"walk", "run"}) {
     SimulationRider walker(1.0f);
     walker.face_travel = true;
     const FollowScore g = score_of(walker, name).follow;
     EXPECT_TRUE(g.follows) << name << ": " << g.verdict;
-    EXPECT_LT(g.mean_facing_deviation_deg, 30.0) << name;
+    EXPECT_EQ(g.strafe_frames, 0) << name;
+    EXPECT_TRUE(std::isnan(g.mean_facing_deviation_deg)) << name;
+    EXPECT_NE(follow_json(g).find("\"mean_facing_deviation_deg\": null"), std::string::npos) << follow_json(g);
   }
 }
 
@@ -248,12 +255,13 @@ TEST(Follow, Table1MarksCellsThatDidNotFollow) {
     r.score.follow.travelled_m = seed == 1 ? 85.0 : 18.0;
     r.score.travelled_m = r.score.follow.travelled_m;
     r.score.follow.mean_deviation_m = seed == 1 ? 0.4 : 9.3;
+    r.score.follow.strafe_frames = 100;
     r.score.follow.mean_facing_deviation_deg = seed == 1 ? 4.0 : 60.0;
     t.runs.push_back(r);
   }
   const std::string md = table1_markdown(t);
   EXPECT_NE(md.find("| 0.0100 ± 0.0000 ✗ 1/2 |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| mann | Original | 1/2, 4.85 m, 32° |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| mann | Original | 1/2, 4.85 m, 32° facing |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 52 of 86 |"), std::string::npos) << md;
   const std::string js = table1_json(t);
   EXPECT_NE(js.find("\"runs_following\": 1, \"runs_diverged\": 0, \"comparable\": false"), std::string::npos) << js;
