@@ -25,8 +25,9 @@
 //     (30 degrees). A controller that turns its body to walk forward along a
 //     strafe's path lands in the right places but does not do what the stick
 //     asks. Forward frames are not counted: there the facing follows the
-//     stick's direction and its lag is what responsiveness measures. The
-//     controllers measured so far keep 3-4 degrees (docs/EVALUATION.md), and
+//     stick's direction and its lag is what responsiveness measures. At full
+//     budget the controllers measured keep 3-9 degrees on the scripted strafe
+//     and 5-26 on recordings of a person steering (docs/EVALUATION.md), and
 //   * it did not diverge: a frame is out of range when a joint (in the root's
 //     ground frame) is more than `pose_margin_m` outside the box the training
 //     data's poses span, or the root moved faster over the last 0.25 s than
