@@ -284,7 +284,8 @@ std::string json_string(const std::string& s) {
 std::string follow_json(const FollowScore& f) {
   return fmt::format(
       "{{\"follows\": {}, \"nominal_m\": {}, \"travelled_m\": {}, \"mean_deviation_m\": {}, \"p95_deviation_m\": {}, "
-      "\"strafe_frames\": {}, \"mean_facing_deviation_deg\": {}, \"p95_facing_deviation_deg\": {}, \"diverged\": {}, \"first_out_of_range_frame\": {}, \"frames_out_of_range\": {}, \"verdict\": {}}}",
+      "\"strafe_frames\": {}, \"mean_facing_deviation_deg\": {}, \"p95_facing_deviation_deg\": {}, "
+      "\"diverged\": {}, \"first_out_of_range_frame\": {}, \"frames_out_of_range\": {}, \"verdict\": {}}}",
       f.follows ? "true" : "false", json_number(f.nominal_m), json_number(f.travelled_m), json_number(f.mean_deviation_m),
       json_number(f.p95_deviation_m), f.strafe_frames, json_number(f.mean_facing_deviation_deg), json_number(f.p95_facing_deviation_deg),
       f.diverged ? "true" : "false", f.first_out_of_range_frame >= 0 ? std::to_string(f.first_out_of_range_frame) : "null",
