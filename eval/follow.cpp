@@ -91,7 +91,8 @@ FollowScore follow_score(const ControllerRecording& run, const Skeleton& skeleto
   const float dt = 1.0f / run.fps;
   SimulationState sim;
   for (int f = 0; f < run.frames; ++f) {
-    const Quat facing = quat_yaw(yaw_of(run.local_rotations[static_cast<size_t>(f) * run.bones] * Vec3::UnitZ()));
+    const float yaw = yaw_of(run.local_rotations[static_cast<size_t>(f) * run.bones] * Vec3::UnitZ());
+    const Quat facing = quat_yaw(yaw);
     if (f % anchor == 0) {
       sim = SimulationState{};
       sim.position = ground(root[f]);
@@ -112,8 +113,7 @@ FollowScore follow_score(const ControllerRecording& run, const Skeleton& skeleto
     dev[f] = (ground(root[f]) - ground(sim.position)).norm();
     s.mean_deviation_m += dev[f];
     if (set.controls.inputs[f].style == ControlStyle::kStrafe) {
-      facing_dev.push_back(std::abs(wrap_angle(yaw_of(facing * Vec3::UnitZ()) - yaw_of(sim.rotation * Vec3::UnitZ()))) *
-                           180.0 / M_PI);
+      facing_dev.push_back(std::abs(wrap_angle(yaw - yaw_of(sim.rotation * Vec3::UnitZ()))) * 180.0 / M_PI);
       s.mean_facing_deviation_deg += facing_dev.back();
     }
     if (f > 0) {
