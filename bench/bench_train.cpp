@@ -1,6 +1,6 @@
 // LMM training on one thread: the optimizer update (our fused pass over one
 // flat buffer against LibTorch 1.13's own AdamW, amsgrad, at the size of the
-// holden-preset compressor + decompressor, 1.6 M parameters); the floors of
+// holden-preset compressor + decompressor, 1.09 M parameters); the floors of
 // an iteration's matrix products alone; and whole iterations of the
 // decompressor and the stepper, the op graph they ran before against the
 // fused steps; and the MANN's rollout iteration, autograd's per-step expert
@@ -24,7 +24,7 @@
 namespace trajaug {
 namespace {
 
-constexpr int64_t kParams = 1'610'000;
+constexpr int64_t kParams = 1'090'000;
 
 std::vector<torch::Tensor> make_parameters() {
   torch::manual_seed(0);
@@ -106,13 +106,13 @@ double gemm_flops(const std::vector<int>& dims, int64_t rows, int products_first
   return f;
 }
 
-// The holden-preset compressor (668 -> 512x5 -> 32) and decompressor
+// The holden-preset compressor (668 -> 512x3 -> 32) and decompressor
 // (59 -> 512 -> 338) on the 2 x 32 frames of a batch: forward, the weight
 // gradients of every layer and the input gradients of every layer but the
 // compressor's first.
 void BM_DecompressorGemmFloor(benchmark::State& state) {
   torch::set_num_threads(1);
-  const std::vector<int> comp = {668, 512, 512, 512, 512, 512, 32}, deco = {59, 512, 338};
+  const std::vector<int> comp = {668, 512, 512, 512, 32}, deco = {59, 512, 338};
   GemmLayers c = gemm_layers(comp, 64), d = gemm_layers(deco, 64);
   for (auto _ : state) {
     gemm_forward(c);

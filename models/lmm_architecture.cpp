@@ -13,7 +13,7 @@ LmmArchitecture LmmArchitecture::preset(const std::string& name, int width) {
     a.stepper = layers(4);
     a.projector = layers(6);
   } else if (name == "holden") {
-    a.compressor = layers(5);
+    a.compressor = layers(3);
     a.decompressor = layers(1);
     a.stepper = layers(2);
     a.projector = layers(4);

@@ -22,8 +22,9 @@ struct LmmArchitecture {
   int latent = 32;
   // `paper`: compressor 5, decompressor 3, stepper 4, projector 6 hidden
   // layers (DESIGN.md); `holden`: the shipped reference nets (decompressor 1,
-  // stepper 2, projector 4; compressor 5 as the reference script). Throws on
-  // an unknown name.
+  // stepper 2, projector 4) and the compressor of the script that trained
+  // them (3; orangeduck/Motion-Matching train_decompressor.py). Throws on an
+  // unknown name.
   static LmmArchitecture preset(const std::string& name, int width = 512);
 };
 

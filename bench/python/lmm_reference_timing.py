@@ -5,7 +5,8 @@ against `trajaug train lmm`. Not part of the build or the tests.
 
 The networks have the `paper` preset's shapes (compressor 5 hidden ELU,
 decompressor 3 hidden, stepper 4 hidden, projector 6 hidden, all 512 wide) or,
-with --preset holden, the shipped reference nets' (1, 2, 4 hidden). Data are
+with --preset holden, the shipped reference nets' (1, 2, 4 hidden) and the
+compressor of the script that trained them (3 hidden). Data are
 random with the reference database's shape (23 bones, 27 features, 32 latent);
 timing does not depend on the values.
 
@@ -86,7 +87,7 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
-    hidden = {"paper": (5, 3, 4, 6), "holden": (5, 1, 2, 4)}[a.preset]
+    hidden = {"paper": (5, 3, 4, 6), "holden": (3, 1, 2, 4)}[a.preset]
     nb, nf, nl, B, dt = 22, 27, 32, 32, 1 / 60
     din, dout = nb * 30 + 8, nb * 15 + 8
     rng = np.random.default_rng(0)

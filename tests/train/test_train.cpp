@@ -228,7 +228,10 @@ TEST(LmmTrainOptions, PresetsGiveTheDocumentedLayerCounts) {
   EXPECT_EQ(p.stepper.size(), 4u);
   EXPECT_EQ(p.projector.size(), 6u);
   EXPECT_EQ(p.decompressor[0], 512);
+  // The shipped reference nets, and the compressor of the script that trained
+  // them (orangeduck/Motion-Matching train_decompressor.py: 3 hidden layers).
   const LmmArchitecture h = LmmArchitecture::preset("holden");
+  EXPECT_EQ(h.compressor.size(), 3u);
   EXPECT_EQ(h.decompressor.size(), 1u);
   EXPECT_EQ(h.stepper.size(), 2u);
   EXPECT_EQ(h.projector.size(), 4u);
