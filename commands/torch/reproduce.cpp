@@ -23,6 +23,7 @@
 #include "augment/synthesis.h"
 #include "eval/controller_run.h"
 #include "eval/coverage.h"
+#include "commands/blas_kernels.h"
 #include "commands/config.h"
 #include "commands/reproduce.h"
 #include "commands/stage_graph.h"
@@ -245,6 +246,9 @@ std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config
     fail("reproduce: give at most one of --plan, --stage and --slurm");
   }
   const bool planning = o.plan || !o.slurm.empty();
+  if (!planning) {
+    if (const auto w = blas_kernel_warning()) spdlog::warn("{}", *w);
+  }
   ReproduceSettings s = config.reproduce ? *config.reproduce
                                          : ReproduceSettings::from_yaml(config.yaml.map("reproduce"),
                                                                         fs::path(config.path).parent_path().string());

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "commands/blas_kernels.h"
 #include "commands/config.h"
 #include "commands/info.h"
 #include "commands/stages.h"
@@ -24,6 +25,9 @@ namespace {
 ProcessGroup& join_group() {
   ProcessGroup& group = process_group();
   if (!group.is_root()) Progress::set_enabled(false);
+  if (group.is_root()) {
+    if (const auto w = blas_kernel_warning()) spdlog::warn("{}", *w);
+  }
   return group;
 }
 
