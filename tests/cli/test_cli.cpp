@@ -485,7 +485,6 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
   const CliRun r = run("--config " + cfg + " reproduce --out " + dir + "/out --no-figures --jobs 2");
 #ifdef TRAJAUG_HAVE_TORCH
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_EQ(r.output.find("some cells have no score"), std::string::npos) << r.output;
   for (const char* f : {"table1.md", "table1.csv", "table1.json", "datasets/manual.tadb", "datasets/trajaug.tadb",
                         "phases/trajaug.tadb", "models/trajaug/seed1/mann/mann.bin", "models/manual/seed1/lmm/stepper.bin",
                         "models/trajaug/seed1/mann/p50/mann.bin", "models/manual/seed1/lmm_p50/stepper.bin",
@@ -551,26 +550,34 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
     EXPECT_GT(expect_same_outputs(dir + "/out", dir + "/one", "between --jobs 2 and 1"), 150);
     std::filesystem::remove_all(dir + "/one");
   }
-  // Every cell of the CSV has a finite foot skating and responsiveness mean.
+  // Every run of every cell was scored: a finite foot skating mean, and a
+  // finite responsiveness mean unless the run completed none of its turns
+  // (a 100-iteration LMM may not turn at all; the table then shows "—" and
+  // reproduce says so, and only then).
   std::ifstream csv(dir + "/out/table1.csv");
   std::string line;
   std::getline(csv, line);
-  int cells = 0;
+  int cells = 0, unturned = 0;
   while (std::getline(csv, line)) {
     std::vector<std::string> cols;
     std::stringstream ss(line);
     for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
-    ASSERT_GE(cols.size(), 9u) << line;
+    ASSERT_GE(cols.size(), 11u) << line;
     EXPECT_EQ(cols[4], "0") << "failed runs: " << line;
     EXPECT_TRUE(std::isfinite(std::stod(cols[5]))) << line;
-    EXPECT_TRUE(std::isfinite(std::stod(cols[7]))) << line;
+    if (cols[7].empty()) {
+      EXPECT_EQ(std::stod(cols[10]), std::stod(cols[9])) << "no responsiveness, yet turns were completed: " << line;
+      ++unturned;
+    } else {
+      EXPECT_TRUE(std::isfinite(std::stod(cols[7]))) << line;
+    }
     ++cells;
   }
   EXPECT_EQ(cells, 3 * 3 * 3);  // mann, lmm, mm x Original, Manual, TrajAug x walk, strafe, run
+  EXPECT_EQ(r.output.find("some cells have no score") != std::string::npos, unturned > 0) << r.output;
   const std::string md = read_all(dir + "/out/table1.md");
   EXPECT_NE(md.find("| Original |"), std::string::npos);
   EXPECT_NE(md.find("| TrajAug |"), std::string::npos);
-  EXPECT_EQ(md.find("—"), std::string::npos) << md;  // no empty cell
   // The figure script draws from the folder (where matplotlib is installed, as
   // scripts/setup.sh does; without it the test ends as skipped, below).
   const bool have_matplotlib = std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") == 0;
