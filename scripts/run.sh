@@ -4,8 +4,9 @@
 # the Original, Manual and TrajAug datasets, DeepPhase phases, MANN and the LMM
 # networks trained on each, every controller steered with the test sets, and
 # Table 1 with the coverage and the figures, and report.html (the table, the
-# figures and a three.js player of every controller's motion). About 19-22 minutes on 2 cores
-# (docs/RESULTS.md; the stages run two at a time, `reproduce --jobs`).
+# figures and a three.js player of every controller's motion). About 11 minutes
+# on 2 cores of a Zen 5 host, 19-25 on slower ones (docs/RESULTS.md; the stages
+# run two at a time, `reproduce --jobs`).
 #
 # Output goes to ${TRAJAUG_OUT:-out/quick}; TRAJAUG_CONFIG picks another preset
 # (configs/tiny.yaml runs the chain in a couple of minutes). A rerun redoes only
