@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(trajaug VERSION 0.3.3 LANGUAGES CXX)
+project(trajaug VERSION 0.3.4 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -8,6 +8,7 @@
 #include <array>
 #include <cctype>
 #include <cstdlib>
+#include <fstream>
 
 #include <fmt/format.h>
 
@@ -49,6 +50,61 @@ std::optional<std::string> blas_kernel_warning() {
 #endif
   const char* core = name();
   return blas_kernel_warning(core ? core : "", pinned ? pinned : "", avx512);
+}
+
+std::string onednn_isa_name(unsigned value) {
+  // dnnl_cpu_isa_t as oneDNN 2.x (libdnnl.so.2, LibTorch 1.13's) numbers it.
+  switch (value) {
+    case 0x0: return "all";
+    case 0x1: return "sse41";
+    case 0x3: return "avx";
+    case 0x7: return "avx2";
+    case 0xf: return "avx512_mic";
+    case 0x1f: return "avx512_mic_4ops";
+    case 0x27: return "avx512_core";
+    case 0x67: return "avx512_core_vnni";
+    case 0xe7: return "avx512_core_bf16";
+    case 0x3e7: return "avx512_core_amx";
+    case 0x407: return "avx2_vnni";
+    default: return fmt::format("0x{:x}", value);
+  }
+}
+
+std::string compute_kernels_summary() {
+  // The first processor's model name, family and model (a VM may show only
+  // "AMD EPYC"; the family tells Zen 2 (23) from Zen 5 (26)).
+  std::string name, family, model;
+  std::ifstream info("/proc/cpuinfo");
+  for (std::string line; std::getline(info, line) && !line.empty();) {
+    const size_t colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    std::string key = line.substr(0, colon);
+    key.erase(key.find_last_not_of(" \t") + 1);
+    const size_t b = line.find_first_not_of(" \t", colon + 1);
+    const std::string value = b == std::string::npos ? "" : line.substr(b);
+    if (key == "model name") name = value;
+    if (key == "cpu family") family = value;
+    if (key == "model") model = value;
+  }
+  std::string cpu = name.empty() ? "unknown" : name;
+  if (!family.empty()) cpu += fmt::format(" (family {}, model {})", family, model.empty() ? "?" : model);
+  std::string blas = "none";
+  using CoreName = char* (*)();
+  if (const auto name = reinterpret_cast<CoreName>(::dlsym(RTLD_DEFAULT, "openblas_get_corename"))) {
+    const char* core = name();
+    blas = core != nullptr && *core != '\0' ? core : "(unnamed)";
+    if (const char* pinned = std::getenv("OPENBLAS_CORETYPE"); pinned != nullptr && *pinned != '\0') {
+      blas += fmt::format(" (OPENBLAS_CORETYPE={})", pinned);
+    }
+  }
+  std::string dnnl = "none";
+  using EffectiveIsa = int (*)();
+  if (const auto isa = reinterpret_cast<EffectiveIsa>(::dlsym(RTLD_DEFAULT, "dnnl_get_effective_cpu_isa"))) {
+    dnnl = onednn_isa_name(static_cast<unsigned>(isa()));
+  }
+  // One line, so no line breaks from a model name.
+  std::replace(cpu.begin(), cpu.end(), '\n', ' ');
+  return fmt::format("cpu {}; OpenBLAS {}; oneDNN {}", cpu, blas, dnnl);
 }
 
 }  // namespace trajaug

@@ -22,4 +22,15 @@ std::optional<std::string> blas_kernel_warning(const std::string& core, const st
 // without LibTorch, or another BLAS).
 std::optional<std::string> blas_kernel_warning();
 
+// oneDNN's name for the instruction set of its 2.x API value (dnnl_cpu_isa_t),
+// or the value in hex when it has none.
+std::string onednn_isa_name(unsigned value);
+
+// What decides a training run's bytes besides its seed, config and thread
+// count, as one line: the CPU's model name, OpenBLAS's kernel family (and
+// OPENBLAS_CORETYPE when set) and the instruction set oneDNN runs, e.g.
+// "cpu AMD EPYC 9B45; OpenBLAS Haswell (OPENBLAS_CORETYPE=Haswell); oneDNN
+// avx512_core_bf16". A library that is not loaded reads "none".
+std::string compute_kernels_summary();
+
 }  // namespace trajaug

@@ -2,6 +2,7 @@
 
 #include "eval/claims.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -258,9 +259,18 @@ std::string table1_markdown(const Table1& t) {
   if (!t.training.empty()) {
     o << "\n## Training (iterations, epochs over the dataset, first → final loss)\n\n"
          "| Dataset | network | seed | budget | iterations | epochs | loss |\n|---|---|---|---|---|---|---|\n";
+    std::vector<std::string> kernels;  // distinct, in order of first appearance
     for (const Table1Training& r : t.training) {
       o << fmt::format("| {} | {} | {} | {:g}% | {} | {:.3g} | {:.4g} → {:.4g} |\n", r.dataset, r.network, r.seed,
                        r.budget * 100.0, r.iterations, r.epochs, r.first_loss, r.final_loss);
+      const std::string k = r.kernels.empty() ? "not recorded" : r.kernels;
+      if (std::find(kernels.begin(), kernels.end(), k) == kernels.end()) kernels.push_back(k);
+    }
+    o << (kernels.size() == 1 ? "\nTrained on: " + kernels[0] + "\n"
+                              : "\nTrained on several machines or kernel settings (training bytes differ between "
+                                "them; table1.json names each stage's):\n\n");
+    if (kernels.size() > 1) {
+      for (const std::string& k : kernels) o << "- " << k << "\n";
     }
   }
   bool failures = false;
@@ -383,7 +393,8 @@ std::string table1_json(const Table1& t) {
     o << (i ? ",\n" : "\n") << "    {\"dataset\": " << json_string(r.dataset) << ", \"network\": " << json_string(r.network)
       << ", \"seed\": " << r.seed << ", \"budget\": " << json_number(r.budget) << ", \"iterations\": " << r.iterations
       << ", \"epochs\": " << json_number(r.epochs) << ", \"first_loss\": " << json_number(r.first_loss)
-      << ", \"final_loss\": " << json_number(r.final_loss) << "}";
+      << ", \"final_loss\": " << json_number(r.final_loss)
+      << ", \"kernels\": " << (r.kernels.empty() ? std::string("null") : json_string(r.kernels)) << "}";
   }
  o << (t.training.empty() ? "" : "\n  ") << "],\n  \"claims\": " << claims_json(judge_claims(t)) << ",\n  \"notes\": " << list(t.notes) << "\n}\n";
   return o.str();

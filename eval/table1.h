@@ -38,6 +38,10 @@ struct Table1Training {
   int64_t iterations = 0; // batches in all
   double epochs = 0.0;    // iterations in passes over the dataset's items
   double first_loss = 0.0, final_loss = 0.0;  // first and last loss-log rows
+  // Where it trained: CPU, OpenBLAS kernels, oneDNN instruction set
+  // (compute_kernels_summary); training bytes depend on them. Empty for a
+  // record written before 0.3.4.
+  std::string kernels;
 };
 
 struct Table1 {

@@ -70,27 +70,43 @@ std::string stage_key(std::initializer_list<std::string> parts) {
 }
 
 // A training stage's record (Table1Training without the dataset), one line
-// per network: network budget iterations epochs first_loss final_loss. No
-// timings, so the file is the same bytes for any --jobs.
+// per network: network budget iterations epochs first_loss final_loss, then
+// `kernels <compute_kernels_summary()>`: where it trained. No timings, so the
+// file is the same bytes for any --jobs on one machine.
 void write_training_record(const std::string& path, const std::vector<Table1Training>& rows) {
   std::string text;
   for (const Table1Training& r : rows) {
     text += fmt::format("{} {} {} {:.17g} {:.17g} {:.17g}\n", r.network, r.budget, r.iterations, r.epochs, r.first_loss,
                         r.final_loss);
   }
+  text += "kernels " + compute_kernels_summary() + "\n";
   write_file_atomic(path, text);
 }
 
+// Reads what write_training_record wrote; a record from before 0.3.4 has no
+// kernels line.
 std::vector<Table1Training> read_training_record(const std::string& path, const std::string& dataset, uint64_t seed) {
   std::istringstream in(read_text_file(path, 1 << 16));
   std::vector<Table1Training> out;
-  Table1Training r;
-  while (in >> r.network >> r.budget >> r.iterations >> r.epochs >> r.first_loss >> r.final_loss) {
+  std::string kernels;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("kernels ", 0) == 0) {
+      kernels = line.substr(8);
+      continue;
+    }
+    std::istringstream row(line);
+    Table1Training r;
+    if (!(row >> r.network >> r.budget >> r.iterations >> r.epochs >> r.first_loss >> r.final_loss)) {
+      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+      fail("reproduce: {}: line {} of the training record: expected 'network budget iterations epochs first_loss "
+           "final_loss' or 'kernels ...', found '{}'", path, out.size() + 1, line.substr(0, 80));
+    }
     r.dataset = dataset;
     r.seed = seed;
     out.push_back(r);
   }
   if (out.empty()) fail("reproduce: {}: no training record in the file", path);
+  for (Table1Training& r : out) r.kernels = kernels;
   return out;
 }
 
@@ -394,7 +410,7 @@ std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config
                  fs::remove_all(work);
                  const PhaseReport r = write_phases(PhasesArgs{d.path, d.phases_path, work, false}, config);
                  write_training_record(record, {{"", "phases", 0, 1.0, r.total_iterations, r.epochs, r.first_loss,
-                                                 r.final_loss}});
+                                                 r.final_loss, ""}});
                },
                [costs, d, e = epochs_of(config.phases.schedule)] { return costs->phases(d.path, e); }});
   }
@@ -429,7 +445,7 @@ std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config
                      const MannTrainReport r = train_mann_files(TrainArgs{d.phases_path, dir, false, {}}, c, seed);
                      // The snapshots' losses are in mann_loss.csv; the record has the full run's.
                      const std::vector<Table1Training> rows = {
-                         {"", "mann", seed, 1.0, r.total_iterations, r.epochs, r.first_loss, r.final_loss}};
+                         {"", "mann", seed, 1.0, r.total_iterations, r.epochs, r.first_loss, r.final_loss, ""}};
                      write_training_record(dir + "/" + record_name, rows);
                    },
                    [costs, d, e = epochs_of(config.mann.schedule)] { return costs->mann(d.path, e); }});
@@ -459,7 +475,7 @@ std::optional<Table1> run_reproduce(const ReproduceArgs& o, const Config& config
                        for (const LmmTrainReport& r : reports) {
                          const int64_t n = c.lmm.iterations[static_cast<int>(r.network)];
                          rows.push_back({"", lmm_network_name(r.network), seed, f, n, n * c.lmm.batch_size / frames,
-                                         r.first_loss, r.final_loss});
+                                         r.first_loss, r.final_loss, ""});
                        }
                        write_training_record(dir + "/" + record_name, rows);
                      },

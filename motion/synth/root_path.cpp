@@ -90,6 +90,10 @@ std::vector<Segment> make_schedule(const ScheduleOptions& o, Random& rng) {
     if (s.mode == Mode::kForward) {
       add_forward_turns(s, rng, run);
     } else {
+      // Sideways within 45 degrees of straight left or right, backward within
+      // 45 degrees of straight back: the diagonals a person steps through.
+      const double spread = rng.uniform(-0.25 * kPi, 0.25 * kPi);
+      s.angle_rad = (s.mode == Mode::kLeft ? 0.5 * kPi : s.mode == Mode::kRight ? -0.5 * kPi : kPi) + spread;
       s.turns.emplace_back(0.0, rng.uniform(-0.15, 0.15));
     }
   }
@@ -136,12 +140,11 @@ RootPath simulate_root(const std::vector<Segment>& schedule, TakeKind kind, doub
     }
     const Segment& s = schedule[seg];
     double gx = 0.0, gz = 0.0;
-    switch (s.mode) {
-      case Mode::kIdle: break;
-      case Mode::kForward: gz = s.speed_mps; break;
-      case Mode::kBackward: gz = -s.speed_mps; break;
-      case Mode::kLeft: gx = s.speed_mps; break;
-      case Mode::kRight: gx = -s.speed_mps; break;
+    if (s.mode == Mode::kForward) {
+      gz = s.speed_mps;
+    } else if (s.mode != Mode::kIdle) {
+      gx = s.speed_mps * std::sin(s.angle_rad);
+      gz = s.speed_mps * std::cos(s.angle_rad);
     }
     double w_goal = 0.0;
     for (const auto& [start, rate] : s.turns) {

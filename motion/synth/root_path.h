@@ -18,6 +18,10 @@ struct Segment {
   Mode mode = Mode::kIdle;
   double duration_s = 1.0;
   double speed_mps = 0.0;
+  // Direction of travel relative to the facing, radians: 0 forward, +pi/2 to
+  // the left, pi backward. Sideways and backward segments draw it from a range,
+  // so the capture holds diagonal steps as a real session does.
+  double angle_rad = 0.0;
   // Yaw-rate program: (start time within the segment, goal rate rad/s) steps.
   std::vector<std::pair<double, double>> turns;
 };

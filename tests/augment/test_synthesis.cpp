@@ -153,8 +153,18 @@ TEST(Augment, SynthesizedRootFollowsItsControls) {
 // Coverage sampling rebalances: the output's direction coverage is more
 // uniform than the source's and than the paper's fixed mix on the same
 // source, and its sideways and backward densities are the nearest to uniform.
+// The quick preset's source: the 8-minute procedural capture, mirrored. On the
+// 1.5-minute source above the backward cells hold a handful of segments (run
+// at 120-180 deg none), so requests for them come out as sideways-forward
+// motion and what the sampling can reach depends on which few segments the
+// seed drew; eight minutes hold enough of every direction.
+const MotionDatabase& quick_source() {
+  static const MotionDatabase db = test_fixture::procedural_database(8.0, 12.0, test_fixture::Mirror::kYes, 1, 2);
+  return db;
+}
+
 TEST(Augment, CoverageSamplingRebalancesTheSource) {
-  const MotionDatabase& src = small_source();
+  const MotionDatabase& src = quick_source();
   AugmentOptions o = small_options(2);
   o.size_multiplier = 3.0;
   AugmentOptions mix = o;
@@ -171,8 +181,12 @@ TEST(Augment, CoverageSamplingRebalancesTheSource) {
   RecordProperty("std_max_coverage_sampling", std::to_string(after.std_max_normalised));
   EXPECT_LT(after.std, before.std);
   EXPECT_LT(after.std, fixed.std);
-  // (The max-normalised std is not asserted: it is not monotone in uniformity —
-  // every sample in one bin gives sqrt(35) / 36 = 0.16, below this source's.)
+  // Issue 14's bar in the other normalisation too. The max-normalised std is
+  // not monotone in uniformity (every sample in one bin gives sqrt(35) / 36 =
+  // 0.16, below this source's 0.19), so it is below the source's only when
+  // nearly every direction is filled; it is on this source (0.3.4, whose
+  // capture steps through the diagonals).
+  EXPECT_LT(after.std_max_normalised, before.std_max_normalised);
   // Sideways (90 deg either side) and behind: mean |density - 1| over those bins.
   auto off_uniform = [](const CoverageResult& c) {
     double e = 0.0;
@@ -186,10 +200,8 @@ TEST(Augment, CoverageSamplingRebalancesTheSource) {
     return e / n;
   };
   EXPECT_LT(off_uniform(after), off_uniform(before));
-  // Against the fixed mix the sideways and backward bins tie on this
-  // 1.5-minute source (0.751 vs 0.742, defaults); on the 8-minute quick source
-  // and the reference-net source they are far closer to uniform
-  // (docs/AUGMENTATION.md), so no assertion here.
+  EXPECT_LT(off_uniform(after), off_uniform(fixed));
+  RecordProperty("off_uniform_source", std::to_string(off_uniform(before)));
   RecordProperty("off_uniform_coverage_sampling", std::to_string(off_uniform(after)));
   RecordProperty("off_uniform_parts_sampling", std::to_string(off_uniform(fixed)));
   // The plan's idle share holds: idle frames of the output near the target's 10%.
@@ -227,7 +239,7 @@ TEST(Augment, SameBytesForAnyThreadCount) {
   // controls or the format changes it; when intended, run
   //   build/bin/test_augment --gtest_filter=Augment.SameBytesForAnyThreadCount
   // and copy the value the failure prints (the first) here.
-  EXPECT_EQ(test_fixture::fnv1a64_hex(a), "3833529a1b6abfe9");
+  EXPECT_EQ(test_fixture::fnv1a64_hex(a), "2e8b0407f85e3aa0");
   AugmentOptions other = small_options(2);
   other.seed = 5;
   EXPECT_NE(a, serialize_tadb(augment_database(src, other).database));

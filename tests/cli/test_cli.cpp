@@ -512,6 +512,16 @@ TEST(CliPipeline, ReproduceWithTheTinyPreset) {
               std::string::npos);
     EXPECT_NE(json.find("\"network\": \"mann\", \"seed\": 1, \"budget\": 1, \"iterations\": "), std::string::npos);
     EXPECT_NE(read_all(dir + "/out/table1.md").find("## Learning curves"), std::string::npos);
+    // Every training stage records where it trained; one machine here, so the
+    // table names one.
+    EXPECT_NE(json.find("\"kernels\": \"cpu "), std::string::npos);
+    EXPECT_EQ(json.find("\"kernels\": null"), std::string::npos);
+    const std::string md = read_all(dir + "/out/table1.md");
+    const size_t on = md.find("\nTrained on: cpu ");
+    ASSERT_NE(on, std::string::npos) << md;
+    const std::string line = md.substr(on + 1, md.find('\n', on + 1) - on - 1);
+    EXPECT_NE(line.find("; OpenBLAS "), std::string::npos) << line;
+    EXPECT_NE(line.find("; oneDNN "), std::string::npos) << line;
   }
   {
     // report.html plays every controller on every test set: one clip per

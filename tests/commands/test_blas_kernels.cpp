@@ -28,5 +28,24 @@ TEST(BlasKernels, SilentWhenNothingIsPinnedTheCpuLacksAvx512OrTheCoreHasIt) {
   EXPECT_FALSE(blas_kernel_warning("SapphireRapids", "SAPPHIRERAPIDS", true).has_value());
 }
 
+TEST(BlasKernels, NamesOneDnnsInstructionSets) {
+  EXPECT_EQ(onednn_isa_name(0x7), "avx2");
+  EXPECT_EQ(onednn_isa_name(0x27), "avx512_core");
+  EXPECT_EQ(onednn_isa_name(0xe7), "avx512_core_bf16");
+  EXPECT_EQ(onednn_isa_name(0x1234), "0x1234");  // a value this table does not know
+}
+
+TEST(BlasKernels, SummaryNamesTheCpuTheBlasAndOneDnnOnOneLine) {
+  const std::string s = compute_kernels_summary();
+  EXPECT_EQ(s.rfind("cpu ", 0), 0u) << s;
+  const size_t blas = s.find("; OpenBLAS ");
+  const size_t dnnl = s.find("; oneDNN ");
+  ASSERT_NE(blas, std::string::npos) << s;
+  ASSERT_NE(dnnl, std::string::npos) << s;
+  EXPECT_LT(blas, dnnl) << s;
+  EXPECT_EQ(s.find('\n'), std::string::npos) << s;
+  EXPECT_GT(dnnl, 4u + 1u) << s;  // a CPU name or "unknown" before the BLAS
+}
+
 }  // namespace
 }  // namespace trajaug

@@ -187,6 +187,28 @@ TEST(Table1, MeanAndStdOverSeedsInEveryFormat) {
   EXPECT_FALSE(t.complete());
   EXPECT_NE(table1_markdown(t).find("Runs without a score"), std::string::npos);
   EXPECT_NE(table1_json(t).find("(\\\"Hips\\\")"), std::string::npos) << table1_json(t);
+  // Where each training stage ran: one line when all agree, a list when not.
+  Table1Training a;
+  a.dataset = "Original";
+  a.network = "mann";
+  a.seed = 1;
+  a.kernels = "cpu A; OpenBLAS Haswell; oneDNN avx2";
+  Table1Training b = a;
+  b.seed = 2;
+  t.training = {a, b};
+  EXPECT_NE(table1_markdown(t).find("\nTrained on: cpu A; OpenBLAS Haswell; oneDNN avx2\n"), std::string::npos)
+      << table1_markdown(t);
+  EXPECT_NE(table1_json(t).find("\"kernels\": \"cpu A; OpenBLAS Haswell; oneDNN avx2\"}"), std::string::npos);
+  t.training[1].kernels = "cpu B; OpenBLAS SkylakeX; oneDNN avx512_core";
+  t.training.push_back(a);
+  t.training.back().kernels.clear();  // a record from before 0.3.4
+  const std::string several = table1_markdown(t);
+  EXPECT_NE(several.find("Trained on several machines or kernel settings"), std::string::npos) << several;
+  EXPECT_NE(several.find("\n- cpu A; OpenBLAS Haswell; oneDNN avx2\n- cpu B; OpenBLAS SkylakeX; oneDNN "
+                         "avx512_core\n- not recorded\n"),
+            std::string::npos)
+      << several;
+  EXPECT_NE(table1_json(t).find("\"kernels\": null}"), std::string::npos);
   // A cell with no completed turn has no responsiveness: incomplete too.
   t.runs[3] = scored("TrajAug", "mann", "walk", 2, 0.008, 0.0);
   t.runs[3].score.responsiveness.completed = 0;
@@ -254,7 +276,7 @@ TEST(Table1, BudgetFractionsHaveTheirOwnCellsCurvesAndTrainingRecords) {
   }
   t.runs.push_back(scored("Original", "mm", "walk", 1, 0.005, 0.3));
   t.runs.push_back(scored("Original", "mm", "run", 1, 0.005, 0.3));
-  t.training.push_back({"Original", "mann", 1, 1.0, 1200, 2.0, 0.9, 0.25});
+  t.training.push_back({"Original", "mann", 1, 1.0, 1200, 2.0, 0.9, 0.25, ""});
   ASSERT_EQ(t.cell("Original", "mann", "walk").size(), 1u);
   EXPECT_EQ(t.cell("Original", "mann", "walk")[0]->budget, 1.0);
   EXPECT_EQ(t.cell("Original", "mann", "walk", 0.5)[0]->score.foot_skating.metres_per_frame_30hz, 0.030);

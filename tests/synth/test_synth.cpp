@@ -241,10 +241,10 @@ TEST(Synth, GoldenBytesOfTheCaptureAndItsImport) {
   ImportOptions io;
   io.mirror = true;
   const std::vector<uint8_t> tadb = serialize_tadb(capture_database(cap, io));
-  EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/walk1_subject5.bvh", 1 << 30)), "1b25e264116a5ba9");
-  EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/walk1_subject5.contacts.csv", 1 << 30)), "21ee622a0725791e");
+  EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/walk1_subject5.bvh", 1 << 30)), "3fb9ca7e0ef57bac");
+  EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/walk1_subject5.contacts.csv", 1 << 30)), "2df8381f3ef2a1cb");
   EXPECT_EQ(fnv1a64_hex(read_text_file(dir + "/pushAndStumble1_subject5.bvh", 1 << 30)), "956d01570928f86b");
-  EXPECT_EQ(fnv1a64_hex(tadb), "816194b9b3961d9e");
+  EXPECT_EQ(fnv1a64_hex(tadb), "7d09c6f0cf6d1f6f");
   std::filesystem::remove_all(dir);
 }
 

@@ -31,19 +31,22 @@ std::string temp_dir(const std::string& name) {
 }
 
 // A one-minute capture with (briefly trained) phases.
+// `minutes` of the procedural capture with one epoch of PAE phases.
+MotionDatabase make_phased(double minutes) {
+  Progress::set_enabled(false);
+  MotionDatabase d = test_fixture::procedural_database(minutes, 8.0);
+  PhaseOptions p;
+  p.schedule.epochs = 1;
+  p.schedule.restart_epochs = 1;
+  p.schedule.learning_rate = 1e-3f;
+  const std::string dir = temp_dir("pae");
+  label_phases(d, p, dir, false);
+  std::filesystem::remove_all(dir);
+  return d;
+}
+
 const MotionDatabase& phased() {
-  static const MotionDatabase db = [] {
-    Progress::set_enabled(false);
-    MotionDatabase d = test_fixture::procedural_database(1.0, 8.0);
-    PhaseOptions p;
-    p.schedule.epochs = 1;
-    p.schedule.restart_epochs = 1;
-    p.schedule.learning_rate = 1e-3f;
-    const std::string dir = temp_dir("pae");
-    label_phases(d, p, dir, false);
-    std::filesystem::remove_all(dir);
-    return d;
-  }();
+  static const MotionDatabase db = make_phased(1.0);
   return db;
 }
 
@@ -156,14 +159,20 @@ TEST(Mann, DeferredExpertGradientsEqualAutogradsOverARollout) {
 }
 
 TEST(Mann, TrainsAndTheControllerFollowsTheRecordedSteering) {
-  const MotionDatabase& db = phased();
+  // Two minutes, four epochs (the iterations of eight over one minute): one
+  // minute holds a handful of segments, and since the capture steps through
+  // diagonals (0.3.4) which ones decide the net (one minute of seed 1 gave a
+  // bone-length error of 0.09, seeds 2-5 0.022-0.054; two minutes give
+  // 0.027-0.033 on seeds 1-5).
+  static const MotionDatabase two_minutes = make_phased(2.0);
+  const MotionDatabase& db = two_minutes;
   const std::string dir = temp_dir("train");
-  const MannTrainReport r = train_mann(db, small_options(8), dir, false);
+  const MannTrainReport r = train_mann(db, small_options(4), dir, false);
   EXPECT_LT(r.final_loss, 0.6 * r.first_loss);
   const MannNet net = read_mann(dir + "/mann.bin");
-  // The amplitude floor off: this 8-epoch net on half a minute of capture with
+  // The amplitude floor off: this 4-epoch net on two minutes of capture with
   // made-up phases is driven off its data by it (mean bone-length error 0.67
-  // with the floor, 0.02 without, measured); the floor is a run-time prop for
+  // with the floor, 0.02 without, measured on one minute before 0.3.4); the floor is a run-time prop for
   // nets that fall into the idle attractor (docs/DECISIONS.md), and this test
   // checks that training gives a net that can be steered.
   MannControllerOptions options;
