@@ -6,7 +6,8 @@
 // and toe-off roll, pelvis bob/sway, spine and shoulder counter-rotation, arm
 // swing, a stabilised head, a flight phase when running, and idle weight shifts.
 // Stride and cadence follow speed as human gait does. The direction mix mimics a
-// real session (by moving frames ~85% forward, 8% sideways, 7% backward).
+// real session (by moving frames ~85% forward, 8% sideways, 7% backward), the
+// strafes at angles through the diagonals.
 // Deterministic from the seed, whatever the thread count.
 
 #include <cstdint>
