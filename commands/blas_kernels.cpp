@@ -90,8 +90,8 @@ std::string compute_kernels_summary() {
   if (!family.empty()) cpu += fmt::format(" (family {}, model {})", family, model.empty() ? "?" : model);
   std::string blas = "none";
   using CoreName = char* (*)();
-  if (const auto name = reinterpret_cast<CoreName>(::dlsym(RTLD_DEFAULT, "openblas_get_corename"))) {
-    const char* core = name();
+  if (const auto corename = reinterpret_cast<CoreName>(::dlsym(RTLD_DEFAULT, "openblas_get_corename"))) {
+    const char* core = corename();
     blas = core != nullptr && *core != '\0' ? core : "(unnamed)";
     if (const char* pinned = std::getenv("OPENBLAS_CORETYPE"); pinned != nullptr && *pinned != '\0') {
       blas += fmt::format(" (OPENBLAS_CORETYPE={})", pinned);

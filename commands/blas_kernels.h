@@ -29,8 +29,9 @@ std::string onednn_isa_name(unsigned value);
 // What decides a training run's bytes besides its seed, config and thread
 // count, as one line: the CPU's model name, OpenBLAS's kernel family (and
 // OPENBLAS_CORETYPE when set) and the instruction set oneDNN runs, e.g.
-// "cpu AMD EPYC 9B45; OpenBLAS Haswell (OPENBLAS_CORETYPE=Haswell); oneDNN
-// avx512_core_bf16". A library that is not loaded reads "none".
+// "cpu AMD EPYC (family 26, model 2); OpenBLAS Haswell
+// (OPENBLAS_CORETYPE=Haswell); oneDNN avx512_core_bf16". A library that is not
+// loaded reads "none".
 std::string compute_kernels_summary();
 
 }  // namespace trajaug

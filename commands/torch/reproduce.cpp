@@ -89,7 +89,9 @@ std::vector<Table1Training> read_training_record(const std::string& path, const 
   std::istringstream in(read_text_file(path, 1 << 16));
   std::vector<Table1Training> out;
   std::string kernels;
+  int line_number = 0;
   for (std::string line; std::getline(in, line);) {
+    ++line_number;
     if (line.rfind("kernels ", 0) == 0) {
       kernels = line.substr(8);
       continue;
@@ -99,7 +101,7 @@ std::vector<Table1Training> read_training_record(const std::string& path, const 
     if (!(row >> r.network >> r.budget >> r.iterations >> r.epochs >> r.first_loss >> r.final_loss)) {
       if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
       fail("reproduce: {}: line {} of the training record: expected 'network budget iterations epochs first_loss "
-           "final_loss' or 'kernels ...', found '{}'", path, out.size() + 1, line.substr(0, 80));
+           "final_loss' or 'kernels ...', found '{}'", path, line_number, line.substr(0, 80));
     }
     r.dataset = dataset;
     r.seed = seed;
