@@ -21,6 +21,22 @@ std::string lower(std::string s) {
   return s;
 }
 
+// OpenBLAS's kernel family as it reports it (openblas_get_corename), or none
+// when no OpenBLAS is loaded.
+std::optional<std::string> openblas_core() {
+  using CoreName = char* (*)();
+  const auto corename = reinterpret_cast<CoreName>(::dlsym(RTLD_DEFAULT, "openblas_get_corename"));
+  if (corename == nullptr) return std::nullopt;
+  const char* core = corename();
+  return std::string(core ? core : "");
+}
+
+// OPENBLAS_CORETYPE, empty when unset.
+std::string pinned_core() {
+  const char* pinned = std::getenv("OPENBLAS_CORETYPE");
+  return pinned ? pinned : "";
+}
+
 }  // namespace
 
 std::optional<std::string> blas_kernel_warning(const std::string& core, const std::string& pinned,
@@ -39,17 +55,14 @@ std::optional<std::string> blas_kernel_warning(const std::string& core, const st
 }
 
 std::optional<std::string> blas_kernel_warning() {
-  using CoreName = char* (*)();
-  const auto name = reinterpret_cast<CoreName>(::dlsym(RTLD_DEFAULT, "openblas_get_corename"));
-  if (name == nullptr) return std::nullopt;
-  const char* pinned = std::getenv("OPENBLAS_CORETYPE");
+  const std::optional<std::string> core = openblas_core();
+  if (!core) return std::nullopt;
   bool avx512 = false;
 #if defined(__x86_64__) || defined(__i386__)
   avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
            __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
 #endif
-  const char* core = name();
-  return blas_kernel_warning(core ? core : "", pinned ? pinned : "", avx512);
+  return blas_kernel_warning(*core, pinned_core(), avx512);
 }
 
 std::string onednn_isa_name(unsigned value) {
@@ -89,21 +102,15 @@ std::string compute_kernels_summary() {
   std::string cpu = name.empty() ? "unknown" : name;
   if (!family.empty()) cpu += fmt::format(" (family {}, model {})", family, model.empty() ? "?" : model);
   std::string blas = "none";
-  using CoreName = char* (*)();
-  if (const auto corename = reinterpret_cast<CoreName>(::dlsym(RTLD_DEFAULT, "openblas_get_corename"))) {
-    const char* core = corename();
-    blas = core != nullptr && *core != '\0' ? core : "(unnamed)";
-    if (const char* pinned = std::getenv("OPENBLAS_CORETYPE"); pinned != nullptr && *pinned != '\0') {
-      blas += fmt::format(" (OPENBLAS_CORETYPE={})", pinned);
-    }
+  if (const std::optional<std::string> core = openblas_core()) {
+    blas = core->empty() ? "(unnamed)" : *core;
+    if (const std::string pinned = pinned_core(); !pinned.empty()) blas += fmt::format(" (OPENBLAS_CORETYPE={})", pinned);
   }
   std::string dnnl = "none";
   using EffectiveIsa = int (*)();
   if (const auto isa = reinterpret_cast<EffectiveIsa>(::dlsym(RTLD_DEFAULT, "dnnl_get_effective_cpu_isa"))) {
     dnnl = onednn_isa_name(static_cast<unsigned>(isa()));
   }
-  // One line, so no line breaks from a model name.
-  std::replace(cpu.begin(), cpu.end(), '\n', ' ');
   return fmt::format("cpu {}; OpenBLAS {}; oneDNN {}", cpu, blas, dnnl);
 }
 
